@@ -1,0 +1,67 @@
+"""Which objects compete for an action, and the task context each candidate carries.
+
+This is the one place that knows the block-copy task's rules, so another dataset (GAIPAT: moving
+Duplo blocks, other candidate sets) replaces :class:`BlockCopyRules` and nothing else. The rules
+work on one :class:`~runtime.messages.GameState`: the state just before the action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from runtime.messages import GameObject, GameState
+
+
+@dataclass(frozen=True)
+class PickContext:
+    """The candidates of a pick and, per candidate, the cells its piece could go to (open, same type)."""
+
+    candidates: tuple[str, ...]
+    partners: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
+class PlaceContext:
+    """The candidates of a place and, per candidate, whether it matches the held piece's type and
+    whether it is already complete."""
+
+    candidates: tuple[str, ...]
+    matches: tuple[bool, ...]
+    complete: tuple[bool, ...]
+
+
+def is_open_match(cell: GameObject, block_type: int) -> bool:
+    return cell.kind == "cell" and cell.block_type == block_type and not cell.complete
+
+
+@dataclass(frozen=True)
+class BlockCopyRules:
+    """The paper's candidate sets: pick = the present stock pieces; place = every pattern cell."""
+
+    def pick(self, state: GameState) -> PickContext:
+        stock = [o for o in state.objects if o.kind == "stock" and o.present]
+        cells = [o for o in state.objects if o.kind == "cell"]
+        partners = tuple(tuple(c.id for c in cells if is_open_match(c, s.block_type)) for s in stock)
+        return PickContext(tuple(s.id for s in stock), partners)
+
+    def place(self, state: GameState, held_type: int) -> PlaceContext:
+        cells = [o for o in state.objects if o.kind == "cell"]
+        return PlaceContext(
+            tuple(c.id for c in cells),
+            tuple(c.block_type == held_type for c in cells),
+            tuple(c.complete for c in cells),
+        )
+
+    #: A pick is low-chance when this many stock pieces are present and each has an open matching cell.
+    low_chance_pick_candidates: int = 4
+    #: A place is low-chance when the held piece's type matches this many open cells (inclusive).
+    low_chance_place_open: tuple[int, int] = (4, 6)
+
+    def pick_is_low_chance(self, context: PickContext) -> bool:
+        valid = sum(1 for p in context.partners if p)
+        return len(context.candidates) == valid == self.low_chance_pick_candidates
+
+    def place_is_low_chance(self, context: PlaceContext) -> bool:
+        n_open = sum(1 for m, c in zip(context.matches, context.complete, strict=True) if m and not c)
+        low, high = self.low_chance_place_open
+        return low <= n_open <= high

@@ -1,0 +1,224 @@
+"""Episodes and gaze distance series from MCAP recordings.
+
+One recording is one trial. Its gaze (``.../fusion/gaze``) is resampled onto a uniform grid at
+``rate_hz`` (see :mod:`predictor.series`), and for every object the game shows the distance between
+the gaze point and the object's centre is kept for the *whole* trial, NaN where the tracker had no
+gaze. Object positions come from the newest ``.../game/state`` at or before each grid point, so
+moving objects are followed.
+
+Episodes are cut at the game's events (``.../game/events``):
+
+- a **pick** episode runs from the trial start, the previous place or the previous mismatch to the
+  trigger pull that picks; its label is the picked stock piece;
+- a **place** episode runs from the pick to the release that places; its label is the cell.
+- A **mismatch** (the piece released on a wrong cell goes back to the stock) ends its episode
+  without a place episode: the release was not an intended, valid placement and its "label" would
+  contradict the context features. The next pick (the re-pick) is an ordinary pick episode, flagged
+  ``after_mismatch``.
+
+An episode's context (candidates, matching cells, complete cells) is taken from the newest game
+state strictly before its action, and stays fixed when the t_prior sweep slides the window back,
+even past the episode's start: the window then simply holds the gaze before the episode, as a
+live predictor would see it; before the first gaze sample of the trial it holds gaps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, TypeAlias
+
+import numpy as np
+from numpy.typing import NDArray
+
+from predictor.candidates import BlockCopyRules, PickContext, PlaceContext
+from predictor.errors import DatasetError
+from predictor.series import FloatArray, grid_ns, resample
+from runtime.messages import GameEvent, GameState, ScreenGaze
+from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
+
+Action: TypeAlias = Literal["pick", "place"]
+ACTIONS: tuple[Action, ...] = ("pick", "place")
+GAZE_STREAM = "/fusion/gaze"
+STATE_STREAM = "/game/state"
+EVENTS_STREAM = "/game/events"
+DEFAULT_RATE_HZ = 75.0
+
+
+@dataclass(frozen=True)
+class TrialInfo:
+    """Who and what a recording is, from its ``blockcopy.session`` metadata."""
+
+    path: str
+    participant: str
+    session: str
+    trial: int
+    trial_name: str
+    practice: bool
+    source: str
+
+    @classmethod
+    def from_metadata(cls, path: Path, meta: dict[str, str]) -> TrialInfo:
+        if "participant" not in meta:
+            raise DatasetError(f"{path}: metadata {SESSION_METADATA!r} has no 'participant' (keys: {sorted(meta)})")
+        try:
+            trial = int(meta.get("trial", "0"))
+        except ValueError as err:
+            raise DatasetError(f"{path}: metadata trial {meta['trial']!r} is not an integer") from err
+        return cls(
+            path=str(path),
+            participant=meta["participant"],
+            session=meta.get("session", ""),
+            trial=trial,
+            trial_name=meta.get("trial_name", ""),
+            practice=meta.get("practice", "false").lower() == "true",
+            source=meta.get("source", ""),
+        )
+
+
+@dataclass(frozen=True)
+class TrialSeries:
+    """One trial's gaze distance to every object on a uniform grid (``distances_mm``: time x object)."""
+
+    info: TrialInfo
+    t_ns: NDArray[np.int64]
+    rate_hz: float
+    object_ids: tuple[str, ...]
+    distances_mm: FloatArray
+    columns: dict[str, int] = field(repr=False, compare=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.columns.update({oid: i for i, oid in enumerate(self.object_ids)})
+
+    def index_at(self, t_ns: int) -> int:
+        """The newest grid point at or before ``t_ns`` (the window ends there, just before the action)."""
+        return int(np.searchsorted(self.t_ns, t_ns, side="right")) - 1
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One pick or place: its window end, its candidates, its label and its fixed context."""
+
+    action: Action
+    trial: int
+    start_index: int
+    action_index: int
+    duration_ns: int
+    candidates: tuple[str, ...]
+    label: int
+    context: PickContext | PlaceContext
+    low_chance: bool
+    after_mismatch: bool = False
+
+    @property
+    def chance(self) -> float:
+        return 1.0 / len(self.candidates)
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """The trials and episodes of a set of recordings."""
+
+    trials: tuple[TrialSeries, ...]
+    episodes: tuple[Episode, ...]
+    rate_hz: float
+
+    def of(self, action: Action) -> list[Episode]:
+        return [e for e in self.episodes if e.action == action]
+
+    def participant(self, episode: Episode) -> str:
+        return self.trials[episode.trial].info.participant
+
+    def summary(self) -> dict[str, object]:
+        return {
+            "trials": len(self.trials),
+            "participants": sorted({t.info.participant for t in self.trials}),
+            "rate_hz": self.rate_hz,
+            **{f"{a}_episodes": len(self.of(a)) for a in ACTIONS},
+            "gap_fraction": _gap_fraction(self.trials),
+        }
+
+
+def _gap_fraction(trials: Iterable[TrialSeries]) -> float:
+    total = gaps = 0
+    for t in trials:
+        if t.distances_mm.size:
+            total += t.distances_mm.shape[0]
+            gaps += int(np.isnan(t.distances_mm[:, 0]).sum())
+    return gaps / total if total else 0.0
+
+
+@dataclass
+class _Streams:
+    gaze: list[ScreenGaze] = field(default_factory=list)
+    states: list[GameState] = field(default_factory=list)
+    events: list[GameEvent] = field(default_factory=list)
+
+
+def _read_streams(path: Path) -> _Streams:
+    streams = _Streams()
+    for rec in read_messages(path):
+        msg = rec.message
+        if rec.key.endswith(GAZE_STREAM) and isinstance(msg, ScreenGaze):
+            streams.gaze.append(msg)
+        elif rec.key.endswith(STATE_STREAM) and isinstance(msg, GameState):
+            streams.states.append(msg)
+        elif rec.key.endswith(EVENTS_STREAM) and isinstance(msg, GameEvent):
+            streams.events.append(msg)
+    for name in ("gaze", "states", "events"):
+        if not getattr(streams, name):
+            raise DatasetError(f"{path}: no {name} messages (channels ending in {GAZE_STREAM}, "
+                               f"{STATE_STREAM}, {EVENTS_STREAM} are needed)")
+    streams.gaze.sort(key=lambda m: m.t_ns)
+    streams.states.sort(key=lambda m: m.t_ns)
+    streams.events.sort(key=lambda m: (m.t_ns, m.seq))
+    return streams
+
+
+def _gaze_grid(gaze: list[ScreenGaze], rate_hz: float) -> tuple[NDArray[np.int64], FloatArray]:
+    t = np.array([g.t_ns for g in gaze], dtype=np.int64)
+    xy = np.array(
+        [(g.x_mm, g.y_mm) if g.valid and g.x_mm is not None and g.y_mm is not None else (np.nan, np.nan)
+         for g in gaze],
+        dtype=np.float64,
+    )
+    grid = grid_ns(int(t[0]), int(t[-1]), rate_hz)
+    return grid, resample(t, xy, grid)
+
+
+def _object_positions(states: list[GameState], grid: NDArray[np.int64]) -> tuple[tuple[str, ...], FloatArray]:
+    ids = tuple(dict.fromkeys(o.id for s in states for o in s.objects))
+    col = {oid: i for i, oid in enumerate(ids)}
+    pos = np.full((len(states), len(ids), 2), np.nan)
+    for i, s in enumerate(states):
+        for o in s.objects:
+            pos[i, col[o.id]] = (o.x_mm, o.y_mm)
+    # An object missing from a state keeps its previous position.
+    for j in range(len(ids)):
+        pos[:, j] = _hold_rows(pos[:, j])
+    state_t = np.array([s.t_ns for s in states], dtype=np.int64)
+    at = np.clip(np.searchsorted(state_t, grid, side="right") - 1, 0, len(states) - 1)
+    return ids, pos[at]
+
+
+def _hold_rows(a: FloatArray) -> FloatArray:
+    idx = np.where(np.isnan(a[:, 0]), 0, np.arange(len(a)))
+    np.maximum.accumulate(idx, out=idx)
+    return a[idx]
+
+
+def load_trial(path: Path, rate_hz: float = DEFAULT_RATE_HZ) -> tuple[TrialSeries, _Streams]:
+    """One recording's distance series (and its decoded streams, for the episodes)."""
+    try:
+        meta = read_metadata(path).get(SESSION_METADATA)
+        if meta is None:
+            raise DatasetError(f"{path}: no {SESSION_METADATA!r} metadata record: not a blockcopy recording")
+        streams = _read_streams(path)
+    except RecordingError as err:
+        raise DatasetError(str(err)) from err
+    grid, gaze_xy = _gaze_grid(streams.gaze, rate_hz)
+    ids, pos = _object_positions(streams.states, grid)
+    dist = np.hypot(gaze_xy[:, None, 0] - pos[:, :, 0], gaze_xy[:, None, 1] - pos[:, :, 1])
+    info = TrialInfo.from_metadata(path, meta)
+    return TrialSeries(info, grid, rate_hz, ids, dist), streams

@@ -1,0 +1,127 @@
+"""Cutting a trial's events into pick and place episodes (the rules are in :mod:`predictor.dataset`)."""
+
+from __future__ import annotations
+
+import bisect
+import logging
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from predictor.candidates import BlockCopyRules
+from predictor.dataset import DEFAULT_RATE_HZ, Dataset, Episode, TrialSeries, _Streams, load_trial
+from predictor.errors import DatasetError
+from runtime.messages import GameEvent, GameState
+from runtime.recording import find_recordings
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class _Cursor:
+    """Where the current episode started, and what the last pick was."""
+
+    start_ns: int
+    pick: GameEvent | None = None
+    after_mismatch: bool = False
+
+
+class _StateLookup:
+    def __init__(self, states: list[GameState]) -> None:
+        self._states = states
+        self._t = [s.t_ns for s in states]
+
+    def before(self, t_ns: int) -> GameState:
+        """The newest state strictly before ``t_ns`` (the first state if there is none)."""
+        return self._states[max(bisect.bisect_left(self._t, t_ns) - 1, 0)]
+
+
+def trial_episodes(trial: TrialSeries, streams: _Streams, index: int, rules: BlockCopyRules) -> list[Episode]:
+    """Every pick and place episode of one trial, in time order."""
+    states = _StateLookup(streams.states)
+    cursor = _Cursor(start_ns=int(trial.t_ns[0]))
+    episodes: list[Episode] = []
+    for ev in streams.events:
+        if ev.kind == "trial_start":
+            cursor = _Cursor(start_ns=ev.t_ns)
+        elif ev.kind == "pick":
+            ep = _pick(trial, index, cursor, ev, states.before(ev.t_ns), rules)
+            if ep is not None:
+                episodes.append(ep)
+            cursor = _Cursor(start_ns=ev.t_ns, pick=ev)
+        elif ev.kind == "place":
+            ep = _place(trial, index, cursor, ev, states.before(ev.t_ns), rules)
+            if ep is not None:
+                episodes.append(ep)
+            cursor = _Cursor(start_ns=ev.t_ns)
+        elif ev.kind == "mismatch":
+            cursor = _Cursor(start_ns=ev.t_ns, after_mismatch=True)
+    return episodes
+
+
+def _window(trial: TrialSeries, start_ns: int, action_ns: int) -> tuple[int, int]:
+    return max(trial.index_at(start_ns), 0), trial.index_at(action_ns)
+
+
+def _pick(
+    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: BlockCopyRules
+) -> Episode | None:
+    ctx = rules.pick(state)
+    if ev.object_id not in ctx.candidates:
+        log.warning("%s: pick of %r at %d ns is not a present stock piece %s; episode skipped",
+                    trial.info.path, ev.object_id, ev.t_ns, ctx.candidates)
+        return None
+    start, end = _window(trial, cursor.start_ns, ev.t_ns)
+    if end < 0:
+        return None
+    return Episode(
+        action="pick", trial=index, start_index=start, action_index=end,
+        duration_ns=ev.t_ns - cursor.start_ns, candidates=ctx.candidates,
+        label=ctx.candidates.index(ev.object_id), context=ctx,
+        low_chance=rules.pick_is_low_chance(ctx), after_mismatch=cursor.after_mismatch,
+    )
+
+
+def _place(
+    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: BlockCopyRules
+) -> Episode | None:
+    held_type = state.held.block_type if state.held is not None else None
+    if held_type is None and cursor.pick is not None:
+        held_type = cursor.pick.block_type
+    if held_type is None or cursor.pick is None:
+        log.warning("%s: place at %d ns without a held piece; episode skipped", trial.info.path, ev.t_ns)
+        return None
+    ctx = rules.place(state, held_type)
+    if ev.object_id not in ctx.candidates:
+        raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
+    start, end = _window(trial, cursor.start_ns, ev.t_ns)
+    return Episode(
+        action="place", trial=index, start_index=start, action_index=end,
+        duration_ns=ev.t_ns - cursor.start_ns, candidates=ctx.candidates,
+        label=ctx.candidates.index(ev.object_id), context=ctx, low_chance=rules.place_is_low_chance(ctx),
+    )
+
+
+def load_dataset(
+    paths: Iterable[Path | str],
+    rate_hz: float = DEFAULT_RATE_HZ,
+    rules: BlockCopyRules | None = None,
+    include_practice: bool = False,
+) -> Dataset:
+    """Every non-practice trial found under ``paths`` (files or directories), and its episodes."""
+    rules = rules or BlockCopyRules()
+    trials: list[TrialSeries] = []
+    episodes: list[Episode] = []
+    files = find_recordings(paths)
+    for path in files:
+        trial, streams = load_trial(path, rate_hz)
+        if trial.info.practice and not include_practice:
+            continue
+        episodes.extend(trial_episodes(trial, streams, len(trials), rules))
+        trials.append(trial)
+    if not episodes:
+        raise DatasetError(f"no episodes in {len(files)} recording(s) under {[str(p) for p in paths]}")
+    return Dataset(tuple(trials), tuple(episodes), rate_hz)
+
+
+__all__ = ["DEFAULT_RATE_HZ", "load_dataset", "trial_episodes"]

@@ -1,0 +1,166 @@
+"""The recorder role: every data key of the session into one MCAP file per trial.
+
+The zenoh callback only queues ``(key, payload, receive time)``; a writer thread validates each
+payload against its stream's message type and writes it. Payloads on unknown keys or that fail
+validation are counted and logged, never written.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from runtime.bus import Bus
+from runtime.keys import STREAM_TYPES
+from runtime.messages import MAX_PAYLOAD_BYTES, MESSAGE_TYPES, MessageError, SessionControl, decode
+from runtime.recording import RecordingWriter
+from runtime.role import RoleContext
+
+log = logging.getLogger(__name__)
+
+
+def trial_file(session_dir: Path, index: int, name: str) -> Path:
+    return session_dir / f"{index:02d}-{name}.mcap"
+
+
+@dataclass
+class RateMeter:
+    """Messages per second of session time, per key, over the last second of real time."""
+
+    time_scale: float
+    counts: dict[str, int] = field(default_factory=dict)
+    since: float = field(default_factory=time.monotonic)
+    rates: dict[str, float] = field(default_factory=dict)
+
+    def add(self, key: str) -> None:
+        self.counts[key] = self.counts.get(key, 0) + 1
+
+    def update(self) -> dict[str, float]:
+        now = time.monotonic()
+        if now - self.since >= 1.0:
+            dt_session = (now - self.since) * self.time_scale
+            self.rates = {k: round(n / dt_session, 1) for k, n in self.counts.items()}
+            self.counts, self.since = {}, now
+        return self.rates
+
+
+class Recorder:
+    """Owns the current trial's writer; fed from one thread."""
+
+    def __init__(self, ctx: RoleContext):
+        self.ctx = ctx
+        self.writer: RecordingWriter | None = None
+        self.trial: SessionControl | None = None
+        self.files: list[Path] = []
+        self.prefix = ctx.keys.prefix + "/"
+
+    def open(self, control: SessionControl) -> None:
+        self.close()
+        cfg = self.ctx.config
+        path = trial_file(self.ctx.session_dir, control.trial, control.trial_name)
+        meta = {
+            "study": cfg.session.study,
+            "participant": cfg.session.participant,
+            "session": self.ctx.info.session_id,
+            "trial": str(control.trial),
+            "trial_name": control.trial_name,
+            "seed": str(control.seed),
+            "practice": "true" if control.practice else "false",
+            "source": "live",
+            "time_scale": str(self.ctx.info.time_scale),
+            "epoch_ns": str(self.ctx.info.epoch_ns),
+            "config": cfg.to_json(),
+        }
+        self.writer = RecordingWriter(path, meta, config_yaml=cfg.to_yaml())
+        self.trial = control
+        self.files.append(path)
+        log.info("recording trial %d (%s) to %s", control.trial, control.trial_name, path)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            summary = self.writer.summary()
+            gaps = sum(s["gaps"] for s in summary.values())
+            log.info("closed %s: %d channels, %d gaps", self.writer.path, len(summary), gaps)
+            self.writer = None
+
+    def write(self, key: str, payload: bytes, recv_ns: int) -> str | None:
+        """Validate and write one sample; return the fault kind if it was rejected."""
+        if not key.startswith(self.prefix):
+            return "foreign_key"
+        parts = key[len(self.prefix) :].split("/")
+        type_name = STREAM_TYPES.get((parts[0], parts[1])) if len(parts) == 2 else None
+        if type_name is None:
+            return "unknown_key"
+        if len(payload) > MAX_PAYLOAD_BYTES:
+            return "oversized"
+        try:
+            msg = decode(payload, MESSAGE_TYPES[type_name])
+        except MessageError:
+            return "malformed"
+        if self.writer is None:
+            return "between_trials"
+        self.writer.write_raw(key, type_name, payload, recv_ns, msg)
+        return None
+
+
+def main(ctx: RoleContext) -> int:
+    inbox: queue.SimpleQueue[tuple[str, bytes, int]] = queue.SimpleQueue()
+    recorder = Recorder(ctx)
+    meter = RateMeter(ctx.info.time_scale)
+    ctx.session_dir.mkdir(parents=True, exist_ok=True)
+    with ctx.open_bus() as bus:
+        clock = ctx.clock
+        bus.subscribe_raw(ctx.keys.all_data, lambda k, p: inbox.put((k, p, clock.now_ns())))
+        bus.set_state("ready", "idle")
+        while True:
+            try:
+                while True:
+                    control = ctx.controls.get_nowait()
+                    drain(inbox, recorder, meter, bus)
+                    if control.command == "prepare_trial":
+                        recorder.open(control)
+                        bus.set_state("running", f"recording {control.trial}")
+                    elif control.command == "end_trial":
+                        recorder.close()
+                        bus.set_state("running", f"closed {control.trial}")
+            except queue.Empty:
+                pass
+            if ctx.stop.is_set():
+                drain(inbox, recorder, meter, bus)
+                break
+            drain(inbox, recorder, meter, bus, timeout_s=0.05)
+        recorder.close()
+        bus.set_state("done", f"{len(recorder.files)} files")
+    return 0
+
+
+def drain(
+    inbox: queue.SimpleQueue[tuple[str, bytes, int]],
+    recorder: Recorder,
+    meter: RateMeter,
+    bus: Bus,
+    timeout_s: float = 0.0,
+) -> None:
+    """Write everything queued; with ``timeout_s``, first wait that long for something to arrive."""
+    try:
+        item = inbox.get(timeout=timeout_s) if timeout_s else inbox.get_nowait()
+        while True:
+            key, payload, recv_ns = item
+            fault = recorder.write(key, payload, recv_ns)
+            if fault is None:
+                meter.add(key)
+            elif fault == "between_trials":
+                bus.count("between_trials")
+            else:
+                bus.fault(f"rejected_{fault}", f"recorder: rejected a {fault} sample on {key}")
+            item = inbox.get_nowait()
+    except queue.Empty:
+        pass
+    bus.rates_hz = meter.update()
+    if recorder.writer is not None:
+        recorder.writer.maybe_flush()

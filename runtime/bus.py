@@ -1,0 +1,233 @@
+"""The session bus: one zenoh session per process, typed publishers and validating subscribers.
+
+Every role opens a :class:`Bus` (a context manager). It declares the role's liveliness token,
+publishes a heartbeat with the role's counters on ``@status`` (liveliness alone cannot show a hung
+process: zenoh's own threads keep answering), stamps every published message with its ``seq``, and
+decodes and validates every received payload against its message type: a bad one is counted,
+logged at a limited rate, and never reaches the handler.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+import msgspec
+import zenoh
+
+from runtime.clock import SessionClock
+from runtime.keys import SessionKeys
+from runtime.messages import Message, MessageError, RoleStatus, decode, encode
+
+log = logging.getLogger(__name__)
+
+M = TypeVar("M", bound=Message)
+HEARTBEAT_S = 0.2
+
+
+def zenoh_config(
+    mode: str, listen: list[str], connect: list[str], multicast_scouting: bool = False
+) -> zenoh.Config:
+    """A zenoh config with explicit endpoints and, by default, no multicast discovery."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast_scouting))
+    return conf
+
+
+@dataclass(frozen=True)
+class BusSettings:
+    """Where a role's session connects; handed to every role by the launcher."""
+
+    session_id: str
+    connect: tuple[str, ...]
+    multicast_scouting: bool = False
+
+
+class RateLimitedLog:
+    """Logs a fault kind at most once per ``period_s``, with how many were suppressed."""
+
+    def __init__(self, logger: logging.Logger, period_s: float = 5.0):
+        self._log, self._period, self._last = logger, period_s, {}  # type: dict[str, float]
+        self._suppressed: dict[str, int] = defaultdict(int)
+
+    def warn(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last.get(kind, -1e9) >= self._period:
+            extra = f" ({self._suppressed[kind]} more since)" if self._suppressed[kind] else ""
+            self._log.warning("%s%s", text, extra)
+            self._last[kind] = now
+            self._suppressed[kind] = 0
+        else:
+            self._suppressed[kind] += 1
+
+
+class Publisher(Generic[M]):
+    """Publishes one message type on one key, numbering the samples 0, 1, 2, …"""
+
+    def __init__(self, bus: Bus, key: str, cls: type[M], block: bool = True):
+        self.key, self.cls, self._bus, self._seq = key, cls, bus, 0
+        self._lock = threading.Lock()
+        cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        self._pub = bus.session.declare_publisher(
+            key, congestion_control=cc, reliability=zenoh.Reliability.RELIABLE
+        )
+
+    def publish(self, msg: M) -> M:
+        """Stamp ``msg`` with the next ``seq``, publish it, and return the stamped message."""
+        with self._lock:
+            stamped = msgspec.structs.replace(msg, seq=self._seq)
+            self._seq += 1
+            self._pub.put(encode(stamped))
+        self._bus.count(f"sent:{self.key}")
+        return stamped
+
+    @property
+    def matching(self) -> bool:
+        return bool(self._pub.matching_status.matching)
+
+
+class Bus:
+    """A role's zenoh session; use as a context manager."""
+
+    def __init__(self, settings: BusSettings, role: str, clock: SessionClock):
+        self.settings, self.role, self.clock = settings, role, clock
+        self.keys = SessionKeys(settings.session_id)
+        self.counters: dict[str, int] = defaultdict(int)
+        self.rates_hz: dict[str, float] = {}
+        self.state = "starting"
+        self.detail = ""
+        self._faults = RateLimitedLog(log)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._session: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self._heartbeat: threading.Thread | None = None
+
+    # --- lifetime ---
+    def __enter__(self) -> Bus:
+        conf = zenoh_config(
+            "peer", ["tcp/127.0.0.1:0"], list(self.settings.connect), self.settings.multicast_scouting
+        )
+        self._session = zenoh.open(conf)
+        self._token = self.session.liveliness().declare_token(self.keys.alive(self.role))
+        self._status_pub = self.session.declare_publisher(
+            self.keys.status(self.role), congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._status_seq = 0
+        self._heartbeat = threading.Thread(target=self._beat, name=f"{self.role}-heartbeat", daemon=True)
+        self._heartbeat.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._session is None:
+            return
+        self._stop.set()
+        if self._heartbeat is not None:
+            self._heartbeat.join(timeout=2)
+        self.send_status()
+        for d in reversed(self._declared):
+            try:
+                d.undeclare()
+            except zenoh.ZError:
+                pass
+        self._declared.clear()
+        self._token.undeclare()
+        self._session.close()
+        self._session = None
+
+    @property
+    def session(self) -> zenoh.Session:
+        if self._session is None:
+            raise RuntimeError("bus is not open")
+        return self._session
+
+    # --- status ---
+    def count(self, name: str, n: int = 1) -> None:
+        with self._lock:
+            self.counters[name] += n
+
+    def fault(self, kind: str, text: str) -> None:
+        """Count a fault under ``kind`` and log it at a limited rate."""
+        self.count(kind)
+        self._faults.warn(kind, text)
+
+    def set_state(self, state: str, detail: str = "") -> None:
+        self.state, self.detail = state, detail
+        self.send_status()
+
+    def send_status(self) -> None:
+        with self._lock:
+            counters = dict(self.counters)
+        msg = RoleStatus(
+            t_ns=self.clock.now_ns(),
+            seq=self._status_seq,
+            role=self.role,
+            pid=os.getpid(),
+            state=self.state,  # type: ignore[arg-type]
+            counters=counters,
+            rates_hz=dict(self.rates_hz),
+            detail=self.detail,
+        )
+        self._status_seq += 1
+        try:
+            self._status_pub.put(encode(msg))
+        except zenoh.ZError:
+            pass
+
+    def _beat(self) -> None:
+        while not self._stop.wait(HEARTBEAT_S):
+            self.send_status()
+
+    # --- data ---
+    def publisher(self, role: str, stream: str, cls: type[M], block: bool = True) -> Publisher[M]:
+        return Publisher(self, self.keys.data(role, stream), cls, block)
+
+    def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
+        """Call ``handler`` with each valid message on ``key`` (on zenoh's thread: keep it short)."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            payload = sample.payload.to_bytes()
+            try:
+                msg = decode(payload, cls)
+            except MessageError as err:
+                self.fault(f"rejected:{key}", f"{self.role}: rejected a message on {sample.key_expr}: {err}")
+                return
+            self.count(f"received:{key}")
+            try:
+                handler(msg)
+            except Exception:
+                self.count(f"handler_errors:{key}")
+                log.exception("%s: handler for %s failed", self.role, key)
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def subscribe_raw(self, key: str, handler: Callable[[str, bytes], None]) -> None:
+        """Call ``handler(key, payload)`` for every sample under ``key`` (a key expression)."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            handler(str(sample.key_expr), sample.payload.to_bytes())
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def wait_for_role(self, role: str, timeout_s: float) -> bool:
+        """Wait until ``role``'s liveliness token is seen."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            replies = list(self.session.liveliness().get(self.keys.alive(role), timeout=0.5))
+            if any(r.ok is not None for r in replies):
+                return True
+            time.sleep(0.05)
+        return False

@@ -1,0 +1,315 @@
+"""The session config: YAML → typed, validated, frozen objects with defaults.
+
+``load_config(path, overrides)`` is the only way in; ``docs/configuration.md`` documents every key.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from runtime.schema import (
+    ConfigError,
+    Located,
+    build_dataclass,
+    located_from_plain,
+    parse_yaml,
+    to_plain,
+)
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+ROLE_NAMES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant", "predictor")
+#: Default roles when a config has no ``roles:`` section (the predictor is opt-in).
+DEFAULT_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant")
+
+OPTITRACK_BACKENDS = ("simulated", "natnet", "replay")
+EYETRACKER_BACKENDS = ("simulated", "tobii", "mouse", "replay")
+HANDLE_BACKENDS = ("simulated", "serial", "keyboard", "replay")
+
+
+def doc(text: str, **bounds: Any) -> dict[str, Any]:
+    return {"doc": text, **bounds}
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    name: str = field(metadata=doc("file-name-safe trial name"))
+    seed: int = field(metadata=doc("seed of the pattern, stock and simulated behaviour", ge=0))
+    practice: bool = field(default=False, metadata=doc("a practice trial (recorded, marked practice)"))
+
+    def __post_init__(self) -> None:
+        if not self.name or not all(c.isalnum() or c in "-_" for c in self.name):
+            raise ValueError(f"trial name {self.name!r} must be letters, digits, '-' or '_'")
+
+
+def default_trials() -> list[TrialConfig]:
+    return [
+        TrialConfig("practice", 1, practice=True),
+        TrialConfig("trial1", 2),
+        TrialConfig("trial2", 3),
+        TrialConfig("trial3", 4),
+    ]
+
+
+@dataclass(frozen=True)
+class SessionSection:
+    study: str = field(default="blockcopy", metadata=doc("study name, written into every recording"))
+    participant: str = field(default="P00", metadata=doc("participant pseudonym (never a real name)"))
+    session_id: str | None = field(default=None, metadata=doc("key-safe session id; default: generated"))
+    output_dir: str = field(default="recordings", metadata=doc("where recordings go (relative to cwd)"))
+    time_scale: float = field(default=1.0, metadata=doc("run N times faster than real time", gt=0, le=100))
+    duration_s: float | None = field(
+        default=None, metadata=doc("session length in session seconds, for sessions without a game", gt=0)
+    )
+    trials: list[TrialConfig] = field(default_factory=default_trials, metadata=doc("trials in order"))
+    startup_timeout_s: float = field(default=30.0, metadata=doc("real seconds to wait for every role", gt=0))
+    trial_timeout_s: float = field(
+        default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0)
+    )
+
+    def __post_init__(self) -> None:
+        if self.session_id is not None and not all(c.isalnum() or c in "-_" for c in self.session_id):
+            raise ValueError(f"session_id {self.session_id!r} must be letters, digits, '-' or '_'")
+        names = [t.name for t in self.trials]
+        if len(set(names)) != len(names):
+            raise ValueError(f"trial names must be unique, got {names}")
+
+
+@dataclass(frozen=True)
+class ScreenPose:
+    origin_m: Vec3 = field(
+        default=(-0.4428, 1.4, 0.0), metadata=doc("top-left corner of the active area in the mocap frame")
+    )
+    x_axis: Vec3 = field(default=(1.0, 0.0, 0.0), metadata=doc("screen right, in the mocap frame"))
+    y_axis: Vec3 = field(default=(0.0, -1.0, 0.0), metadata=doc("screen down, in the mocap frame"))
+
+
+@dataclass(frozen=True)
+class ScreenSection:
+    width_mm: float = field(default=885.6, metadata=doc("active area width (40-inch 16:9)", gt=0))
+    height_mm: float = field(default=498.1, metadata=doc("active area height", gt=0))
+    width_px: int = field(default=1920, metadata=doc("horizontal resolution", ge=64, le=16384))
+    height_px: int = field(default=1080, metadata=doc("vertical resolution", ge=64, le=16384))
+    pose: ScreenPose = field(default_factory=ScreenPose, metadata=doc("the screen in the mocap frame"))
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    tip_m: Vec3 = field(default=(0.0, 0.0, -0.18), metadata=doc("tip in the robot body frame (m)"))
+    tracker_position_m: Vec3 = field(
+        default=(0.0, 0.06, -0.05), metadata=doc("eye tracker origin in the body frame (m)")
+    )
+    tracker_orientation_xyzw: Quat = field(
+        default=(0.0, 1.0, 0.0, 0.0), metadata=doc("eye tracker frame in the body frame (faces the user)")
+    )
+
+
+@dataclass(frozen=True)
+class GameSection:
+    rows: int = field(default=4, metadata=doc("pattern rows", ge=1, le=8))
+    cols: int = field(default=6, metadata=doc("pattern columns", ge=1, le=12))
+    pre_completed: int = field(default=5, metadata=doc("pattern cells complete at the start", ge=0))
+    gripper_s: float = field(default=1.3, metadata=doc("gripper close / open time", gt=0, le=10))
+    pick_radius_mm: float = field(default=45.0, metadata=doc("tip-to-piece distance to pick", gt=0))
+    place_radius_mm: float = field(default=35.0, metadata=doc("tip-to-cell distance to place", gt=0))
+    cell_mm: float = field(default=65.0, metadata=doc("size of a pattern cell and a stock piece", gt=0))
+    max_tip_distance_mm: float = field(default=150.0, metadata=doc("tip-to-screen distance limit", gt=0))
+    state_rate_hz: float = field(default=60.0, metadata=doc("game state publish rate", ge=30, le=240))
+    show_prediction: bool = field(default=False, metadata=doc("highlight the predicted target"))
+    display: Literal["auto", "window", "offscreen"] = field(
+        default="auto", metadata=doc("auto: a window when a display exists, else offscreen")
+    )
+    fps: float = field(default=30.0, metadata=doc("render rate (real time)", gt=0, le=240))
+    screenshot: str | None = field(default=None, metadata=doc("write a PNG of the last frame here"))
+
+    def __post_init__(self) -> None:
+        n = self.rows * self.cols
+        if n % 4:
+            raise ValueError(f"rows × cols = {n} must be a multiple of 4 (an even count of the 4 types)")
+        if self.pre_completed >= n:
+            raise ValueError(f"pre_completed {self.pre_completed} must be below the {n} cells")
+
+
+@dataclass(frozen=True)
+class NatNetSection:
+    mode: Literal["unicast", "multicast"] = field(default="unicast", metadata=doc("NatNet connection"))
+    server: str = field(default="127.0.0.1", metadata=doc("Motive's address"))
+    command_port: int = field(default=1510, metadata=doc("server command port", ge=1, le=65535))
+    data_port: int = field(default=1511, metadata=doc("local data port (0: any free port)", ge=0, le=65535))
+    multicast_group: str = field(default="239.255.42.99", metadata=doc("multicast group"))
+    interface: str = field(default="0.0.0.0", metadata=doc("local interface address"))
+    local_address: str = field(default="127.0.0.1", metadata=doc("local address for unicast"))
+    keepalive_s: float = field(default=1.0, metadata=doc("unicast keep-alive period (real s)", gt=0))
+
+
+@dataclass(frozen=True)
+class ReplaySection:
+    file: str | None = field(default=None, metadata=doc("recording (MCAP) to take the samples from"))
+
+
+@dataclass(frozen=True)
+class OptitrackRole:
+    backend: str = field(default="simulated", metadata=doc("device backend", choices=OPTITRACK_BACKENDS))
+    rate_hz: float = field(default=120.0, metadata=doc("frame rate (simulated)", gt=0, le=1000))
+    rigid_body: str | int = field(default="robot", metadata=doc("rigid body name or id to publish"))
+    transport: Literal["direct", "natnet"] = field(
+        default="direct", metadata=doc("simulated only: natnet sends real NatNet UDP to our client")
+    )
+    natnet: NatNetSection = field(default_factory=NatNetSection, metadata=doc("NatNet client settings"))
+    replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
+
+
+@dataclass(frozen=True)
+class EyetrackerRole:
+    backend: str = field(default="simulated", metadata=doc("device backend", choices=EYETRACKER_BACKENDS))
+    rate_hz: float = field(default=75.0, metadata=doc("sample rate (simulated)", gt=0, le=2000))
+    replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
+
+
+@dataclass(frozen=True)
+class SerialSection:
+    port: str = field(default="/dev/ttyACM0", metadata=doc("serial port or pyserial URL"))
+    baud: int = field(default=115200, metadata=doc("baud rate", gt=0))
+
+
+@dataclass(frozen=True)
+class HandleRole:
+    backend: str = field(default="simulated", metadata=doc("device backend", choices=HANDLE_BACKENDS))
+    serial: SerialSection = field(default_factory=SerialSection, metadata=doc("serial settings"))
+    replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
+
+
+@dataclass(frozen=True)
+class ParticipantRole:
+    profile: str = field(default="default", metadata=doc("behaviour profile name or YAML path"))
+    seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0))
+    eye_position_mm: Vec3 = field(
+        default=(442.8, 300.0, 650.0), metadata=doc("the eyes in screen mm (z: distance from the screen)")
+    )
+
+
+@dataclass(frozen=True)
+class PlainRole:
+    """A role with no settings beyond being run."""
+
+
+@dataclass(frozen=True)
+class PredictorRole:
+    model: str = field(default="auto", metadata=doc("model directory, or auto: train and cache one"))
+
+
+@dataclass(frozen=True)
+class RolesSection:
+    recorder: PlainRole | None = None
+    game: PlainRole | None = None
+    optitrack: OptitrackRole | None = None
+    eyetracker: EyetrackerRole | None = None
+    handle: HandleRole | None = None
+    fusion: PlainRole | None = None
+    participant: ParticipantRole | None = None
+    predictor: PredictorRole | None = None
+
+    def enabled(self) -> list[str]:
+        return [name for name in ROLE_NAMES if getattr(self, name) is not None]
+
+
+def default_roles() -> RolesSection:
+    return RolesSection(
+        recorder=PlainRole(),
+        game=PlainRole(),
+        optitrack=OptitrackRole(),
+        eyetracker=EyetrackerRole(),
+        handle=HandleRole(),
+        fusion=PlainRole(),
+        participant=ParticipantRole(),
+    )
+
+
+@dataclass(frozen=True)
+class BusSection:
+    listen: str = field(
+        default="tcp/127.0.0.1:0", metadata=doc("the session router's endpoint (port 0: a free port)")
+    )
+    connect: list[str] = field(default_factory=list, metadata=doc("more endpoints to connect to"))
+    multicast_scouting: bool = field(default=False, metadata=doc("zenoh multicast discovery"))
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    session: SessionSection = field(default_factory=SessionSection)
+    screen: ScreenSection = field(default_factory=ScreenSection)
+    robot: RobotSection = field(default_factory=RobotSection)
+    game: GameSection = field(default_factory=GameSection)
+    roles: RolesSection = field(default_factory=default_roles)
+    bus: BusSection = field(default_factory=BusSection)
+    source: str = field(default="<defaults>", compare=False, metadata=doc("internal"))
+
+    def to_plain(self) -> dict[str, Any]:
+        plain = to_plain(self)
+        plain.pop("source", None)
+        return dict(plain)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_plain(), sort_keys=False)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_plain(), sort_keys=True)
+
+
+def _apply_override(tree: Located, override: str) -> None:
+    if "=" not in override:
+        raise ConfigError("--set", None, override, "expected path.to.key=value")
+    path, raw = override.split("=", 1)
+    try:
+        value = yaml.safe_load(raw) if raw else ""
+    except yaml.YAMLError as err:
+        raise ConfigError("--set", None, path, f"value {raw!r} is not valid YAML") from err
+    parts = path.split(".")
+    node = tree
+    for i, part in enumerate(parts[:-1]):
+        if not isinstance(node.value, dict):
+            raise ConfigError("--set", None, ".".join(parts[: i + 1]), "is not a mapping")
+        node = node.value.setdefault(part, Located({}, None))
+        if node.value is None:
+            node.value = {}
+    if not isinstance(node.value, dict):
+        raise ConfigError("--set", None, path, "parent is not a mapping")
+    node.value[parts[-1]] = located_from_plain(value)
+
+
+def load_config_text(text: str, source: str, overrides: list[str] | tuple[str, ...] = ()) -> SessionConfig:
+    tree = parse_yaml(text, source)
+    if not isinstance(tree.value, dict):
+        raise ConfigError(source, tree.line, "", "the config must be a mapping of sections")
+    if "roles" not in tree.value:
+        tree.value["roles"] = located_from_plain({name: {} for name in DEFAULT_ROLES})
+    roles = tree.value["roles"]
+    if isinstance(roles.value, dict):
+        for name, loc in roles.value.items():
+            if loc.value is None:
+                loc.value = {}
+    for ov in overrides:
+        _apply_override(tree, ov)
+    config = build_dataclass(SessionConfig, tree.value, source, "", tree.line)
+    return replace(config, source=source)
+
+
+def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> SessionConfig:
+    """Load and validate a session config file; raise :class:`ConfigError` (one line) on any fault."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as err:
+        raise ConfigError(str(p), None, "", f"cannot read ({err.strerror})") from err
+    return load_config_text(text, str(p), overrides)
+
+
+def load_config_json(text: str) -> SessionConfig:
+    """A resolved config as the launcher hands it to roles (JSON of ``to_plain``)."""
+    return build_dataclass(SessionConfig, located_from_plain(json.loads(text)).value, "<resolved>", "", None)

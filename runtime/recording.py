@@ -1,0 +1,223 @@
+"""MCAP recordings: the one writer and reader that every producer and consumer of files uses.
+
+A recording has a channel per zenoh key (topic = the key), message encoding ``json``, each channel's
+schema the message's JSON Schema (encoding ``jsonschema``, name ``blockcopy.<Type>``), zstd chunks,
+``log_time`` = receive time and ``publish_time`` = source time (both session-clock ns), ``sequence``
+= the message's ``seq``. Metadata records: ``blockcopy.session`` (written at the start) and
+``blockcopy.summary`` (at the end: message counts and sequence gaps per channel).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from runtime import __version__
+from runtime.messages import (
+    MESSAGE_TYPES,
+    SCHEMA_PREFIX,
+    Message,
+    MessageError,
+    decode,
+    encode,
+    json_schema_bytes,
+    schema_name,
+)
+
+SESSION_METADATA = "blockcopy.session"
+SUMMARY_METADATA = "blockcopy.summary"
+CONFIG_ATTACHMENT = "config.yaml"
+FLUSH_INTERVAL_NS = 200_000_000  # < 250 ms: what a crash may lose at most
+
+
+class RecordingError(Exception):
+    """A file that is not a readable blockcopy recording."""
+
+
+@dataclass
+class ChannelStats:
+    """Per-channel counters: messages written, sequence gaps (missing seqs), reorders."""
+
+    messages: int = 0
+    gaps: int = 0
+    out_of_order: int = 0
+    next_seq: int | None = None
+
+    def see(self, seq: int) -> None:
+        self.messages += 1
+        if self.next_seq is not None:
+            if seq > self.next_seq:
+                self.gaps += seq - self.next_seq
+            elif seq < self.next_seq:
+                self.out_of_order += 1
+                return
+        self.next_seq = seq + 1
+
+
+@dataclass
+class RecordingWriter:
+    """Writes one MCAP recording; a context manager. ``close`` twice is harmless.
+
+    ``monotonic_ns`` times the periodic flush (at least every 200 ms of real time, so a crash
+    loses less than 250 ms of data).
+    """
+
+    path: Path
+    session_metadata: dict[str, str]
+    config_yaml: str | None = None
+    chunk_size: int = 256 * 1024
+    monotonic_ns: Callable[[], int] = time.monotonic_ns
+    stats: dict[str, ChannelStats] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file: IO[bytes] | None = self.path.open("wb")
+        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"blockcopy/{__version__}")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._last_flush_ns = self.monotonic_ns()
+        meta = {"software_version": __version__, **self.session_metadata}
+        self._writer.add_metadata(SESSION_METADATA, meta)
+        if self.config_yaml is not None:
+            self._writer.add_attachment(0, 0, CONFIG_ATTACHMENT, "application/yaml", self.config_yaml.encode())
+        self.flush()
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _channel(self, key: str, type_name: str) -> int:
+        channel = self._channels.get(key)
+        if channel is None:
+            schema = self._schemas.get(type_name)
+            if schema is None:
+                cls = MESSAGE_TYPES[type_name]
+                schema = self._writer.register_schema(schema_name(cls), "jsonschema", json_schema_bytes(cls))
+                self._schemas[type_name] = schema
+            channel = self._writer.register_channel(key, "json", schema)
+            self._channels[key] = channel
+            self.stats[key] = ChannelStats()
+        return channel
+
+    def write_raw(self, key: str, type_name: str, payload: bytes, log_time_ns: int, msg: Message) -> None:
+        """Write an already-encoded, already-validated payload of ``msg``."""
+        if self._file is None:
+            raise RecordingError(f"{self.path}: write after close")
+        channel = self._channel(key, type_name)
+        self.stats[key].see(msg.seq)
+        self._writer.add_message(
+            channel, max(0, log_time_ns), payload, publish_time=max(0, msg.t_ns), sequence=msg.seq
+        )
+        self.maybe_flush()
+
+    def write(self, key: str, msg: Message, log_time_ns: int) -> None:
+        self.write_raw(key, type(msg).__name__, encode(msg), log_time_ns, msg)
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        if self._file is not None:
+            self._writer.add_metadata(name, data)
+
+    def maybe_flush(self) -> None:
+        if self.monotonic_ns() - self._last_flush_ns >= FLUSH_INTERVAL_NS:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._file is not None:
+            self._writer.flush()
+            self._last_flush_ns = self.monotonic_ns()
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            key: {"messages": s.messages, "gaps": s.gaps, "out_of_order": s.out_of_order}
+            for key, s in self.stats.items()
+        }
+
+    def close(self) -> None:
+        if self._file is None:
+            return
+        summary = self.summary()
+        self._writer.add_metadata(
+            SUMMARY_METADATA,
+            {
+                "channels": json.dumps(summary, sort_keys=True),
+                "total_gaps": str(sum(s["gaps"] for s in summary.values())),
+                "total_messages": str(sum(s["messages"] for s in summary.values())),
+            },
+        )
+        self._writer.finish()
+        self._file.close()
+        self._file = None
+
+
+@dataclass(frozen=True)
+class RecordedMessage:
+    """One message read back from a recording."""
+
+    key: str
+    message: Message
+    log_time_ns: int
+    publish_time_ns: int
+    sequence: int
+
+
+def read_messages(path: Path | str, keys: Iterable[str] | None = None) -> Iterator[RecordedMessage]:
+    """Every message of a recording in log-time order, decoded and validated.
+
+    ``keys``: only these topics. Raises :class:`RecordingError` for a file that is not MCAP or a
+    message that does not match its schema.
+    """
+    wanted = set(keys) if keys is not None else None
+    with open(path, "rb") as f:
+        try:
+            reader = make_reader(f)
+            for schema, channel, m in reader.iter_messages(
+                topics=list(wanted) if wanted is not None else None, log_time_order=True
+            ):
+                if schema is None or not schema.name.startswith(SCHEMA_PREFIX):
+                    continue
+                cls = MESSAGE_TYPES.get(schema.name[len(SCHEMA_PREFIX) :])
+                if cls is None:
+                    continue
+                try:
+                    msg = decode(m.data, cls)
+                except MessageError as err:
+                    raise RecordingError(f"{path}: {channel.topic} message {m.sequence}: {err}") from err
+                yield RecordedMessage(channel.topic, msg, m.log_time, m.publish_time, m.sequence)
+        except RecordingError:
+            raise
+        except Exception as err:  # the mcap reader raises many types on corrupt input
+            raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
+
+
+def read_metadata(path: Path | str) -> dict[str, dict[str, str]]:
+    """The recording's metadata records by name."""
+    with open(path, "rb") as f:
+        try:
+            reader = make_reader(f)
+            return {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        except Exception as err:
+            raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
+
+
+def find_recordings(paths: Iterable[Path | str]) -> list[Path]:
+    """MCAP files named directly or found recursively under directories, sorted."""
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found.extend(sorted(p.rglob("*.mcap")))
+        elif p.exists():
+            found.append(p)
+        else:
+            raise RecordingError(f"{p}: no such file or directory")
+    return found

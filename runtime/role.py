@@ -1,0 +1,140 @@
+"""What every role process shares: its context, its entry point, and the registry of roles.
+
+The launcher starts each role as ``python -m runtime.role ROLE SESSION_JSON``. The session file
+(written by the launcher) holds the resolved config, the session id, the clock's epoch and scale and
+the bus endpoints. Roles are looked up by name in :data:`ROLE_MODULES`; nothing in a config names
+code to import.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import logging
+import queue
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+
+from runtime.bus import Bus, BusSettings
+from runtime.clock import SessionClock
+from runtime.config import SessionConfig, load_config_json
+from runtime.keys import SessionKeys
+from runtime.messages import SessionControl
+
+#: role name → module with ``main(ctx: RoleContext) -> int``.
+ROLE_MODULES = {
+    "router": "runtime.router",
+    "recorder": "recorder.role",
+    "game": "game.role",
+    "optitrack": "devices.optitrack",
+    "eyetracker": "devices.eyetracker",
+    "handle": "devices.handle",
+    "fusion": "devices.fusion",
+    "participant": "devices.participant.role",
+    "predictor": "predictor.role",
+}
+
+
+@dataclass(frozen=True)
+class SessionInfo:
+    """The launcher's hand-over to every role."""
+
+    session_id: str
+    epoch_ns: int
+    time_scale: float
+    connect: tuple[str, ...]
+    session_dir: str
+    config_json: str
+    multicast_scouting: bool = False
+
+    def to_json(self) -> str:
+        d = self.__dict__.copy()
+        d["connect"] = list(self.connect)
+        return json.dumps(d)
+
+    @classmethod
+    def from_json(cls, text: str) -> SessionInfo:
+        d = json.loads(text)
+        d["connect"] = tuple(d["connect"])
+        return cls(**d)
+
+
+@dataclass
+class RoleContext:
+    """A role's view of its session: config, clock, bus settings, and the stop signal."""
+
+    role: str
+    info: SessionInfo
+    config: SessionConfig
+    clock: SessionClock
+    stop: threading.Event = field(default_factory=threading.Event)
+    controls: queue.Queue[SessionControl] = field(default_factory=queue.Queue)
+
+    @property
+    def keys(self) -> SessionKeys:
+        return SessionKeys(self.info.session_id)
+
+    @property
+    def session_dir(self) -> Path:
+        return Path(self.info.session_dir)
+
+    def bus_settings(self) -> BusSettings:
+        return BusSettings(self.info.session_id, self.info.connect, self.info.multicast_scouting)
+
+    @contextmanager
+    def open_bus(self, listen_control: bool = True) -> Iterator[Bus]:
+        """This role's bus; with ``listen_control`` the launcher's commands feed ``controls``
+        and ``stop``."""
+        with Bus(self.bus_settings(), self.role, self.clock) as bus:
+            if listen_control:
+                bus.subscribe(self.keys.control, SessionControl, self._on_control)
+            yield bus
+
+    def _on_control(self, msg: SessionControl) -> None:
+        self.controls.put(msg)
+        if msg.command == "stop":
+            self.stop.set()
+
+    def wait_stop(self, timeout_s: float) -> bool:
+        return self.stop.wait(timeout_s)
+
+
+def make_context(role: str, info: SessionInfo) -> RoleContext:
+    config = load_config_json(info.config_json)
+    clock = SessionClock(info.epoch_ns, info.time_scale)
+    return RoleContext(role, info, config, clock)
+
+
+def run(role: str, info_path: Path, main: Callable[[RoleContext], int] | None = None) -> int:
+    logging.basicConfig(
+        level=logging.INFO, format=f"%(asctime)s {role} %(levelname)s %(name)s: %(message)s", stream=sys.stderr
+    )
+    ctx = make_context(role, SessionInfo.from_json(info_path.read_text()))
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        ctx.stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    if main is None:
+        main = importlib.import_module(ROLE_MODULES[role]).main
+    return int(main(ctx))
+
+
+def entry() -> None:
+    parser = argparse.ArgumentParser(description="run one role of a study session")
+    parser.add_argument("role", choices=sorted(ROLE_MODULES))
+    parser.add_argument("session_json", type=Path)
+    args = parser.parse_args()
+    sys.exit(run(args.role, args.session_json))
+
+
+if __name__ == "__main__":
+    entry()
