@@ -193,7 +193,12 @@ class Bus:
 
     # --- data ---
     def publisher(self, role: str, stream: str, cls: type[M], block: bool = True) -> Publisher[M]:
+        """A publisher on the data key ``bc/<session>/<role>/<stream>``."""
         return Publisher(self, self.keys.data(role, stream), cls, block)
+
+    def publisher_at(self, key: str, cls: type[M], block: bool = True) -> Publisher[M]:
+        """A publisher on any key of this session (the launcher's control key)."""
+        return Publisher(self, key, cls, block)
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Call ``handler`` with each valid message on ``key`` (on zenoh's thread: keep it short)."""

@@ -10,8 +10,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
+from runtime.geometry import Pose, RobotGeometry, Screen
 from runtime.schema import (
     ConfigError,
     Located,
@@ -280,7 +282,7 @@ def _apply_override(tree: Located, override: str) -> None:
             node.value = {}
     if not isinstance(node.value, dict):
         raise ConfigError("--set", None, path, "parent is not a mapping")
-    node.value[parts[-1]] = located_from_plain(value)
+    node.value[parts[-1]] = located_from_plain(value, origin="--set")
 
 
 def load_config_text(text: str, source: str, overrides: list[str] | tuple[str, ...] = ()) -> SessionConfig:
@@ -313,3 +315,15 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
 def load_config_json(text: str) -> SessionConfig:
     """A resolved config as the launcher hands it to roles (JSON of ``to_plain``)."""
     return build_dataclass(SessionConfig, located_from_plain(json.loads(text)).value, "<resolved>", "", None)
+
+
+def screen_geometry(config: SessionConfig) -> Screen:
+    """The configured screen as geometry."""
+    s = config.screen
+    return Screen.build(s.width_mm, s.height_mm, s.pose.origin_m, s.pose.x_axis, s.pose.y_axis)
+
+
+def robot_geometry(config: SessionConfig) -> RobotGeometry:
+    """The configured robot (tip and eye-tracker mount) as geometry."""
+    r = config.robot
+    return RobotGeometry(np.asarray(r.tip_m), Pose.from_quat(r.tracker_position_m, r.tracker_orientation_xyzw))

@@ -40,6 +40,7 @@ class Located:
 
     value: Any
     line: int | None
+    origin: str | None = None  # where the value came from when not the file (a --set flag)
 
 
 def nodes_to_located(node: yaml.Node, source: str, path: str = "") -> Located:
@@ -99,6 +100,8 @@ def _describe(tp: Any) -> str:
 def build(tp: Any, loc: Located, source: str, path: str) -> Any:
     """Convert a located YAML value to type ``tp``, or raise ConfigError."""
     value, line = loc.value, loc.line
+    if loc.origin is not None:
+        source = loc.origin
 
     def fail(problem: str) -> typing.NoReturn:
         raise ConfigError(source, line, path, problem)
@@ -209,14 +212,14 @@ def build_dataclass(cls: type[T], mapping: dict[str, Located], source: str, path
     for key, loc in mapping.items():
         if key not in known:
             sub = f"{path}.{key}" if path else key
-            raise ConfigError(source, loc.line, sub, f"unknown key; allowed: {', '.join(known)}")
+            raise ConfigError(loc.origin or source, loc.line, sub, f"unknown key; allowed: {', '.join(known)}")
     kwargs: dict[str, Any] = {}
     for name, f in known.items():
         sub = f"{path}.{name}" if path else name
         if name in mapping:
             loc = mapping[name]
             value = build(hints[name], loc, source, sub)
-            _check_bounds(f, value, source, loc.line, sub)
+            _check_bounds(f, value, loc.origin or source, loc.line, sub)
             kwargs[name] = value
         elif f.default is MISSING and f.default_factory is MISSING:
             raise ConfigError(source, line, sub, f"missing; expected {_describe(hints[name])}")
@@ -226,12 +229,12 @@ def build_dataclass(cls: type[T], mapping: dict[str, Located], source: str, path
         raise ConfigError(source, line, path, str(err)) from err
 
 
-def located_from_plain(value: Any, line: int | None = None) -> Located:
+def located_from_plain(value: Any, line: int | None = None, origin: str | None = None) -> Located:
     if isinstance(value, dict):
-        return Located({k: located_from_plain(v, line) for k, v in value.items()}, line)
+        return Located({k: located_from_plain(v, line, origin) for k, v in value.items()}, line, origin)
     if isinstance(value, list):
-        return Located([located_from_plain(v, line) for v in value], line)
-    return Located(value, line)
+        return Located([located_from_plain(v, line, origin) for v in value], line, origin)
+    return Located(value, line, origin)
 
 
 def to_plain(obj: Any) -> Any:

@@ -76,16 +76,9 @@ class FrameOfData:
         labeled = _read_section(r, v, "labeled markers", 20, LabeledMarker.read) if v.at_least(2, 3) else ()
         plates = _read_section(r, v, "force plates", 8, AnalogData.read) if v.at_least(2, 9) else ()
         devices = _read_section(r, v, "devices", 8, AnalogData.read) if v.at_least(2, 11) else ()
-        timecode = r.u32("timecode")
-        subframe = r.u32("timecode subframe")
-        timestamp = r.f64("timestamp") if v.at_least(2, 7) else r.f32("timestamp")
-        ticks = (r.u64("mid-exposure ticks"), r.u64("data-received ticks"), r.u64("transmit ticks")) if v.at_least(3) else (0, 0, 0)
-        precision = (r.u32("precision timestamp"), r.u32("precision fraction")) if v.at_least(4, 1) else (0, 0)
-        params = r.i16("frame params")
-        r.i32("end-of-data tag")
         return cls(
             frame_number, marker_sets, others, bodies, skeletons, assets, labeled, plates, devices,
-            timecode, subframe, timestamp, *ticks, *precision, params,
+            *_read_suffix(r, v),
         )
 
     def write(self, w: Writer, version: Version) -> None:
@@ -124,6 +117,19 @@ class FrameOfData:
         w.i32(0)  # end-of-data tag
 
 
+def _read_suffix(r: Reader, v: Version) -> tuple[int, int, float, int, int, int, int, int, int]:
+    timecode = r.u32("timecode")
+    subframe = r.u32("timecode subframe")
+    timestamp = r.f64("timestamp") if v.at_least(2, 7) else r.f32("timestamp")
+    ticks = (0, 0, 0)
+    if v.at_least(3):
+        ticks = (r.u64("mid-exposure ticks"), r.u64("data-received ticks"), r.u64("transmit ticks"))
+    precision = (r.u32("precision timestamp"), r.u32("precision fraction")) if v.at_least(4, 1) else (0, 0)
+    params = r.i16("frame params")
+    r.i32("end-of-data tag")
+    return (timecode, subframe, timestamp, *ticks, *precision, params)
+
+
 def _read_section(
     r: Reader, version: Version, what: str, item_bytes: int, read_item: Callable[[Reader, Version], T]
 ) -> tuple[T, ...]:
@@ -135,7 +141,8 @@ def _read_section(
     start = r.offset
     items = tuple(read_item(r, version) for _ in range(n))
     if r.offset - start != size:
-        raise MalformedPacket(f"{what}: byte count {size} at offset {at} but the section holds {r.offset - start}")
+        held = r.offset - start
+        raise MalformedPacket(f"{what}: byte count {size} at offset {at} but the section holds {held}")
     return items
 
 

@@ -150,11 +150,10 @@ class RawDescription:
     payload: bytes
 
 
-Description: TypeAlias = (
-    MarkerSetDescription | RigidBodyDescription | SkeletonDescription | CameraDescription | RawDescription
-)
+Decoded: TypeAlias = MarkerSetDescription | RigidBodyDescription | SkeletonDescription | CameraDescription
+Description: TypeAlias = Decoded | RawDescription
 
-_DECODED: dict[int, type[MarkerSetDescription | RigidBodyDescription | SkeletonDescription | CameraDescription]] = {
+_DECODED: dict[int, type[Decoded]] = {
     DescriptionType.MARKER_SET: MarkerSetDescription,
     DescriptionType.RIGID_BODY: RigidBodyDescription,
     DescriptionType.SKELETON: SkeletonDescription,
@@ -206,7 +205,9 @@ def _read_description(r: Reader, version: Version) -> Description:
     decoder = _DECODED.get(tag)
     if decoder is None:
         if not sized:
-            raise MalformedPacket(f"data description type {tag} at offset {at} cannot be decoded in NatNet {version}")
+            raise MalformedPacket(
+                f"data description type {tag} at offset {at} cannot be decoded in NatNet {version}"
+            )
         return RawDescription(tag, r.raw(size, f"data description type {tag}"))
     description = decoder.read(r, version)
     if sized and r.offset - start != size:

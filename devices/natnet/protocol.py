@@ -98,7 +98,8 @@ def encode_packet(packet: Packet, version: Version = NATNET_3_0) -> bytes:
     w = Writer()
     packet.write(w, version)
     if HEADER_BYTES + len(w) > MAX_PACKET_BYTES:
-        raise OversizedPacket(f"{type(packet).__name__} needs {len(w)} payload bytes, more than one datagram holds")
+        name = type(packet).__name__
+        raise OversizedPacket(f"{name} needs {len(w)} payload bytes, more than one datagram holds")
     return _HEADER.pack(packet.message_id, len(w)) + bytes(w.buffer)
 
 

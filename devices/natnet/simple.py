@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Self
 
 from devices.natnet.ids import MessageId
 from devices.natnet.version import Version
@@ -17,7 +17,7 @@ class _Empty:
     message_id: ClassVar[MessageId]
 
     @classmethod
-    def read(cls, r: Reader, version: Version) -> _Empty:
+    def read(cls, r: Reader, version: Version) -> Self:
         return cls()
 
     def write(self, w: Writer, version: Version) -> None:

@@ -1,0 +1,25 @@
+# A whole simulated participant session: a practice trial and three data trials, as in the paper,
+# run 4x faster than real time so it ends in about two minutes. `make run` runs this.
+session:
+  study: blockcopy-demo
+  participant: P01
+  output_dir: recordings
+  time_scale: 4
+  trials:
+    - {name: practice, seed: 11, practice: true}
+    - {name: trial1, seed: 12}
+    - {name: trial2, seed: 13}
+    - {name: trial3, seed: 14}
+
+game:
+  display: auto          # a window when a display exists, offscreen otherwise
+  show_prediction: false
+
+roles:
+  recorder:
+  game:
+  optitrack: {backend: simulated, rate_hz: 120}
+  eyetracker: {backend: simulated, rate_hz: 75}
+  handle: {backend: simulated}
+  fusion:
+  participant: {profile: default, seed: 1}

@@ -1,0 +1,82 @@
+"""The eye-tracker role: the gaze ray in the tracker's own frame at the tracker's rate.
+
+Backends: ``simulated`` (the simulated participant's eyes seen by a tracker with realistic faults),
+``tobii`` (Tobii Pro SDK, optional), ``mouse`` (the pointer is the gaze), ``replay``.
+"""
+
+from __future__ import annotations
+
+from runtime import keys
+from runtime.bus import Bus
+from runtime.clock import Ticker
+from runtime.config import robot_geometry, screen_geometry
+from runtime.messages import GazeRay, GazeSegment, TipSegment
+from runtime.role import RoleContext
+
+from devices.backends import Backend, pick
+
+#: The simulated tracker's clock (µs since it booted, as Tobii's device clock) starts before ours.
+SIM_DEVICE_OFFSET_NS = 500_000_000_000
+
+
+def run_simulated(ctx: RoleContext, bus: Bus) -> int:
+    from devices.participant.tracks import GazeTrack, TipTrack
+    from devices.simulated import SimulatedEyeTracker, SimulatedMocap
+
+    cfg = ctx.config.roles.eyetracker
+    participant = ctx.config.roles.participant
+    assert cfg is not None
+    seed = participant.seed if participant is not None else 0
+    eye_mm = participant.eye_position_mm if participant is not None else (442.8, 300.0, 650.0)
+    screen, robot = screen_geometry(ctx.config), robot_geometry(ctx.config)
+    gaze, tip = GazeTrack(), TipTrack()
+    mocap = SimulatedMocap(screen, robot, seed=1000 + seed)
+    tracker = SimulatedEyeTracker(screen, robot, eye_mm, seed=2000 + seed)
+    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_GAZE), GazeSegment, gaze.add)
+    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, tip.add)
+    pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
+    bus.set_state("ready")
+    ticker = Ticker(ctx.clock, cfg.rate_hz)
+    while not ctx.stop.is_set():
+        t = ticker.wait()
+        origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
+        if not valid:
+            bus.count("invalid_samples")
+        pub.publish(
+            GazeRay(
+                t_ns=t, device_t_ns=t + SIM_DEVICE_OFFSET_NS, origin_mm=origin, direction=direction,
+                valid=valid, pupil_mm=pupil,
+            )
+        )
+    return 0
+
+
+def run_tobii(ctx: RoleContext, bus: Bus) -> int:
+    from devices.tobii import run_tobii as run
+
+    return run(ctx, bus)
+
+
+def run_mouse(ctx: RoleContext, bus: Bus) -> int:
+    from devices.manual import run_mouse_gaze
+
+    return run_mouse_gaze(ctx, bus)
+
+
+def run_replay(ctx: RoleContext, bus: Bus) -> int:
+    from devices.replay import replay_stream
+
+    return replay_stream(ctx, bus, keys.EYETRACKER_GAZE, GazeRay)
+
+
+BACKENDS: dict[str, Backend] = {
+    "simulated": run_simulated, "tobii": run_tobii, "mouse": run_mouse, "replay": run_replay,
+}
+
+
+def main(ctx: RoleContext) -> int:
+    cfg = ctx.config.roles.eyetracker
+    assert cfg is not None
+    backend = pick("eyetracker", BACKENDS, cfg.backend)
+    with ctx.open_bus() as bus:
+        return backend(ctx, bus)

@@ -1,0 +1,84 @@
+"""The fusion role: robot pose + gaze ray → gaze point and tip position on the screen.
+
+Every eye-tracker sample gives one ``fusion/gaze`` sample (same ``t_ns``), computed with the newest
+robot pose received; every pose gives one ``fusion/tip`` sample.
+"""
+
+from __future__ import annotations
+
+import queue
+
+from runtime import keys
+from runtime.bus import Bus, Publisher
+from runtime.config import robot_geometry, screen_geometry
+from runtime.geometry import Pose, RobotGeometry, Screen, gaze_on_screen, tip_on_screen
+from runtime.messages import GazeRay, RigidBodyPose, ScreenGaze, TipPosition
+from runtime.role import RoleContext
+
+
+class Fusion:
+    """Pure computation of the fused samples; the role feeds it in arrival order."""
+
+    def __init__(self, screen: Screen, robot: RobotGeometry):
+        self.screen, self.robot = screen, robot
+        self.pose: Pose | None = None
+
+    def on_pose(self, msg: RigidBodyPose) -> TipPosition:
+        if not msg.valid:
+            self.pose = None
+            return TipPosition(t_ns=msg.t_ns, x_mm=0.0, y_mm=0.0, z_mm=0.0, valid=False, source_seq=msg.seq)
+        self.pose = Pose.from_quat(msg.position_m, msg.orientation_xyzw)
+        tip = tip_on_screen(self.screen, self.robot, self.pose)
+        return TipPosition(
+            t_ns=msg.t_ns, x_mm=float(tip[0]), y_mm=float(tip[1]), z_mm=float(tip[2]), valid=True,
+            source_seq=msg.seq,
+        )
+
+    def on_gaze(self, msg: GazeRay) -> ScreenGaze:
+        hit = None
+        if msg.valid and msg.origin_mm is not None and msg.direction is not None and self.pose is not None:
+            hit = gaze_on_screen(self.screen, self.robot, self.pose, msg.origin_mm, msg.direction)
+        if hit is None:
+            return ScreenGaze(
+                t_ns=msg.t_ns, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=msg.seq
+            )
+        point, distance_mm = hit
+        x, y = float(point[0]), float(point[1])
+        return ScreenGaze(
+            t_ns=msg.t_ns, x_mm=x, y_mm=y, valid=True, on_screen=self.screen.contains(x, y),
+            eye_distance_mm=distance_mm, source_seq=msg.seq,
+        )
+
+
+def main(ctx: RoleContext) -> int:
+    fusion = Fusion(screen_geometry(ctx.config), robot_geometry(ctx.config))
+    inbox: queue.SimpleQueue[RigidBodyPose | GazeRay] = queue.SimpleQueue()
+    with ctx.open_bus() as bus:
+        tip_pub = bus.publisher(*keys.FUSION_TIP, TipPosition)
+        gaze_pub = bus.publisher(*keys.FUSION_GAZE, ScreenGaze)
+        bus.subscribe(ctx.keys.data(*keys.OPTITRACK_POSE), RigidBodyPose, inbox.put)
+        bus.subscribe(ctx.keys.data(*keys.EYETRACKER_GAZE), GazeRay, inbox.put)
+        bus.set_state("ready")
+        while not ctx.stop.is_set():
+            try:
+                msg = inbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            process(fusion, msg, tip_pub, gaze_pub, bus)
+    return 0
+
+
+def process(
+    fusion: Fusion,
+    msg: RigidBodyPose | GazeRay,
+    tip_pub: Publisher[TipPosition],
+    gaze_pub: Publisher[ScreenGaze],
+    bus: Bus,
+) -> None:
+    if isinstance(msg, RigidBodyPose):
+        tip_pub.publish(fusion.on_pose(msg))
+    else:
+        out = fusion.on_gaze(msg)
+        if not out.valid:
+            bus.count("gaze_invalid")
+        gaze_pub.publish(out)

@@ -1,0 +1,76 @@
+"""The OptiTrack role: the robot's rigid-body pose at the motion-capture rate.
+
+Backends: ``simulated`` (the simulated participant's hand, optionally sent through real NatNet UDP
+to our own client with ``transport: natnet``), ``natnet`` (Motive), ``replay`` (a recording).
+"""
+
+from __future__ import annotations
+
+from runtime import keys
+from runtime.bus import Bus
+from runtime.clock import Ticker
+from runtime.config import robot_geometry, screen_geometry
+from runtime.messages import RigidBodyPose, TipSegment
+from runtime.role import RoleContext
+
+from devices.backends import Backend, pick
+
+#: The simulated Motive clock starts this long before the session (device timestamps differ).
+SIM_DEVICE_OFFSET_NS = 1_000_000_000_000
+
+
+def run_simulated(ctx: RoleContext, bus: Bus) -> int:
+    from devices.participant.tracks import TipTrack
+    from devices.simulated import SimulatedMocap
+
+    cfg = ctx.config.roles.optitrack
+    assert cfg is not None
+    track = TipTrack()
+    mocap = SimulatedMocap(screen_geometry(ctx.config), robot_geometry(ctx.config), seed=_seed(ctx))
+    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, track.add)
+    pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
+    name = str(cfg.rigid_body)
+    body_id = cfg.rigid_body if isinstance(cfg.rigid_body, int) else 1
+    bus.set_state("ready")
+    ticker = Ticker(ctx.clock, cfg.rate_hz)
+    frame = 0
+    while not ctx.stop.is_set():
+        t = ticker.wait()
+        position, orientation, valid = mocap.sample(track, t)
+        pub.publish(
+            RigidBodyPose(
+                t_ns=t, device_t_ns=t + SIM_DEVICE_OFFSET_NS, frame_number=frame, body_id=body_id,
+                body_name=name, position_m=position, orientation_xyzw=orientation,
+                mean_error_m=0.0002 if valid else 0.0, valid=valid,
+            )
+        )
+        frame += 1
+    return 0
+
+
+def _seed(ctx: RoleContext) -> int:
+    p = ctx.config.roles.participant
+    return 1000 + (p.seed if p is not None else 0)
+
+
+def run_natnet(ctx: RoleContext, bus: Bus) -> int:
+    from devices.natnet_role import run_natnet_client
+
+    return run_natnet_client(ctx, bus)
+
+
+def run_replay(ctx: RoleContext, bus: Bus) -> int:
+    from devices.replay import replay_stream
+
+    return replay_stream(ctx, bus, keys.OPTITRACK_POSE, RigidBodyPose)
+
+
+BACKENDS: dict[str, Backend] = {"simulated": run_simulated, "natnet": run_natnet, "replay": run_replay}
+
+
+def main(ctx: RoleContext) -> int:
+    cfg = ctx.config.roles.optitrack
+    assert cfg is not None
+    backend = pick("optitrack", BACKENDS, cfg.backend)
+    with ctx.open_bus() as bus:
+        return backend(ctx, bus)

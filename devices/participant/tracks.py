@@ -1,0 +1,115 @@
+"""The simulated participant's true gaze and tip, rebuilt from the segments it publishes.
+
+Each segment is a movement from ``from_mm`` at ``start_ns`` to ``to_mm`` at ``end_ns``, then rest at
+``to_mm`` until the next segment starts. Both tracks use a minimum-jerk profile: for the hand it is
+the classic model of point-to-point reaching (Flash & Hogan 1985); for saccades it gives a smooth
+bell-shaped velocity whose peak, 1.875 × amplitude / duration, follows the main sequence when the
+durations do (the participant draws them from it, see ``docs/participant-model.md``).
+
+Segments may arrive in any order; they are kept sorted by start. A segment that starts at the same
+time as an earlier one replaces it. Old segments are pruned once queries have moved more than
+``keep_ns`` past them, so a long session costs O(1) amortised per query.
+"""
+
+from __future__ import annotations
+
+import bisect
+from typing import Generic, TypeVar
+
+from runtime.messages import GazeSegment, TipSegment, Vec2, Vec3
+
+S = TypeVar("S", GazeSegment, TipSegment)
+
+#: Queries may go back this far behind the newest one (devices sample slightly out of order).
+DEFAULT_KEEP_NS = 2_000_000_000
+_PRUNE_BATCH = 64
+
+
+def min_jerk(s: float) -> float:
+    """The minimum-jerk position profile: 0 at ``s <= 0``, 1 at ``s >= 1``, smooth in between."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def rest_gaze_mm(screen_width_mm: float, screen_height_mm: float) -> Vec2:
+    """Where the gaze is before any segment: the screen's centre."""
+    return (screen_width_mm / 2, screen_height_mm / 2)
+
+
+def rest_tip_mm(screen_width_mm: float, screen_height_mm: float) -> Vec3:
+    """Where the tip is before any segment: centred, low, 250 mm in front of the screen."""
+    return (screen_width_mm / 2, 0.8 * screen_height_mm, 250.0)
+
+
+class _Track(Generic[S]):
+    def __init__(self, rest: tuple[float, ...], keep_ns: int) -> None:
+        self._floor = rest  # where a pruned (or absent) history leaves the point
+        self._starts: list[int] = []
+        self._segments: list[S] = []
+        self._keep_ns = keep_ns
+        self._newest_query_ns: int | None = None
+
+    def add(self, segment: S) -> None:
+        """Add one segment (any order of arrival)."""
+        i = bisect.bisect_left(self._starts, segment.start_ns)
+        if i < len(self._starts) and self._starts[i] == segment.start_ns:
+            self._segments[i] = segment
+            return
+        self._starts.insert(i, segment.start_ns)
+        self._segments.insert(i, segment)
+
+    def __len__(self) -> int:
+        return len(self._segments)
+
+    @property
+    def last(self) -> S | None:
+        """The segment that starts last."""
+        return self._segments[-1] if self._segments else None
+
+    def _value(self, t_ns: int) -> tuple[float, ...]:
+        if self._newest_query_ns is None or t_ns > self._newest_query_ns:
+            self._newest_query_ns = t_ns
+            self._prune(t_ns - self._keep_ns)
+        i = bisect.bisect_right(self._starts, t_ns) - 1
+        if i < 0:
+            return self._floor
+        seg = self._segments[i]
+        if t_ns >= seg.end_ns:
+            return tuple(seg.to_mm)
+        s = min_jerk((t_ns - seg.start_ns) / (seg.end_ns - seg.start_ns))
+        return tuple(a + (b - a) * s for a, b in zip(seg.from_mm, seg.to_mm, strict=True))
+
+    def _prune(self, before_ns: int) -> None:
+        # Keep the segment active at ``before_ns``; drop everything before it, in batches.
+        i = bisect.bisect_right(self._starts, before_ns) - 1
+        if i >= _PRUNE_BATCH:
+            self._floor = tuple(self._segments[i - 1].to_mm)
+            del self._starts[:i]
+            del self._segments[:i]
+
+
+class GazeTrack(_Track[GazeSegment]):
+    """The true gaze point on the screen (mm) over time."""
+
+    def __init__(self, rest_mm: Vec2, keep_ns: int = DEFAULT_KEEP_NS) -> None:
+        super().__init__(rest_mm, keep_ns)
+
+    def at(self, t_ns: int) -> Vec2:
+        """The gaze point (x_mm, y_mm) at ``t_ns``."""
+        x, y = self._value(t_ns)
+        return (x, y)
+
+
+class TipTrack(_Track[TipSegment]):
+    """The true robot tip (screen mm, z in front of the screen) over time."""
+
+    def __init__(self, rest_mm: Vec3, keep_ns: int = DEFAULT_KEEP_NS) -> None:
+        super().__init__(rest_mm, keep_ns)
+
+    def at(self, t_ns: int) -> Vec3:
+        """The tip (x_mm, y_mm, z_mm) at ``t_ns``."""
+        x, y, z = self._value(t_ns)
+        return (x, y, z)

@@ -1,0 +1,285 @@
+"""Device models for simulation: the motion-capture rig and the robot-mounted eye tracker.
+
+Both turn the simulated participant's true tip and gaze (any object with ``at(t_ns)``, e.g.
+:class:`devices.participant.tracks.TipTrack`) into what the real devices would report, with
+their imperfections, deterministically from a seed. They are shared by the live simulated
+backends and by the batch simulator; they read no clock and do no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import astuple, dataclass, fields
+from typing import Protocol
+
+import numpy as np
+
+from runtime.geometry import Array, Pose, RobotGeometry, Screen, body_pose_for_tip, look_rotation
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+Draw = Callable[[np.random.Generator], float]
+
+
+class PointTrack2(Protocol):
+    """A 2-D point over time, e.g. :class:`devices.participant.tracks.GazeTrack`."""
+
+    def at(self, t_ns: int) -> tuple[float, float]: ...
+
+
+class PointTrack3(Protocol):
+    """A 3-D point over time, e.g. :class:`devices.participant.tracks.TipTrack`."""
+
+    def at(self, t_ns: int) -> tuple[float, float, float]: ...
+
+
+@dataclass(frozen=True)
+class TrackerFaults:
+    """The eye tracker's imperfections (see ``docs/participant-model.md`` for the sources)."""
+
+    offset_deg: float = 0.7
+    noise_deg_rms: float = 0.3
+    blink_per_min: float = 12.5
+    blink_min_ms: float = 100.0
+    blink_max_ms: float = 300.0
+    loss_per_min: float = 40.0
+    loss_median_ms: float = 85.0
+    loss_min_ms: float = 60.0
+    loss_max_ms: float = 500.0
+    long_loss_every_min_s: float = 30.0
+    long_loss_every_max_s: float = 60.0
+    long_loss_median_s: float = 0.7
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"TrackerFaults.{f.name}: {value!r}, expected a finite value >= 0")
+        for lo, hi in (
+            ("blink_min_ms", "blink_max_ms"),
+            ("loss_min_ms", "loss_max_ms"),
+            ("long_loss_every_min_s", "long_loss_every_max_s"),
+        ):
+            if getattr(self, lo) > getattr(self, hi):
+                raise ValueError(f"TrackerFaults: {lo} {getattr(self, lo)} > {hi} {getattr(self, hi)}")
+
+    @classmethod
+    def none(cls) -> TrackerFaults:
+        """A perfect tracker (for geometry tests)."""
+        return cls(*(0.0 for _ in astuple(cls())))
+
+
+class Outages:
+    """A renewal process of outages: gap, outage, gap, ... generated lazily as time advances.
+
+    Queries are expected to move forward; intervals more than 5 s behind the newest query are
+    forgotten.
+    """
+
+    def __init__(self, rng: np.random.Generator, gap_s: Draw, length_s: Draw) -> None:
+        self._rng = rng
+        self._gap_s = gap_s
+        self._length_s = length_s
+        self._intervals: deque[tuple[int, int]] = deque()
+        self._horizon_ns = 0
+
+    def covers(self, t_ns: int) -> bool:
+        """Whether ``t_ns`` lies inside an outage."""
+        while self._horizon_ns <= t_ns:
+            gap_s = self._gap_s(self._rng)
+            if not math.isfinite(gap_s):
+                self._horizon_ns = 1 << 62
+                break
+            start = self._horizon_ns + round(1e9 * gap_s)
+            end = start + max(1, round(1e9 * self._length_s(self._rng)))
+            self._intervals.append((start, end))
+            self._horizon_ns = end
+        while len(self._intervals) > 1 and self._intervals[0][1] < t_ns - 5_000_000_000:
+            self._intervals.popleft()
+        return any(s <= t_ns < e for s, e in self._intervals)
+
+
+def _poisson_gap(rate_per_min: float) -> Draw:
+    if rate_per_min <= 0:
+        return lambda rng: math.inf
+    mean_s = 60.0 / rate_per_min
+    return lambda rng: float(rng.exponential(mean_s))
+
+
+def _uniform(lo: float, hi: float) -> Draw:
+    if hi <= 0:
+        return lambda rng: math.inf
+    return lambda rng: float(rng.uniform(lo, hi))
+
+
+def _lognormal(median: float, sigma: float, lo: float, hi: float) -> Draw:
+    return lambda rng: min(hi, max(lo, median * math.exp(sigma * float(rng.standard_normal()))))
+
+
+def _perpendicular_basis(d: Array, right: Array) -> tuple[Array, Array]:
+    """Two unit vectors perpendicular to ``d``: one towards ``right``, one completing the frame."""
+    u = right - (right @ d) * d
+    u /= np.linalg.norm(u)
+    return u, np.cross(d, u)
+
+
+def _deflect(d: Array, right: Array, yaw_deg: float, pitch_deg: float) -> Array:
+    """``d`` turned by small angles about the two axes perpendicular to it."""
+    u, v = _perpendicular_basis(d, right)
+    out = d + math.tan(math.radians(yaw_deg)) * u + math.tan(math.radians(pitch_deg)) * v
+    return np.asarray(out / np.linalg.norm(out))
+
+
+@dataclass(frozen=True)
+class _Wobble:
+    """A slow, smooth wobble: a sum of two sinusoids per axis, in degrees."""
+
+    amplitudes_deg: Array  # (2 axes, 2 components)
+    freqs_hz: Array
+    phases: Array
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator, amplitude_deg: float) -> _Wobble:
+        return cls(
+            amplitude_deg * rng.uniform(0.5, 1.0, size=(2, 2)),
+            rng.uniform(0.05, 0.4, size=(2, 2)),
+            rng.uniform(0, 2 * math.pi, size=(2, 2)),
+        )
+
+    def at(self, t_ns: int) -> tuple[float, float]:
+        t_s = t_ns / 1e9
+        values = (self.amplitudes_deg * np.sin(2 * math.pi * self.freqs_hz * t_s + self.phases)).sum(axis=1)
+        return float(values[0]), float(values[1])
+
+
+class SimulatedMocap:
+    """The robot's rigid-body pose as motion capture reports it.
+
+    The body is held so that its tip (``robot.tip_m``) is at the tip track's point, pointing into the
+    screen, tilted ``tilt_deg`` upwards (the hands are below the tip), with a slow wobble of a few
+    degrees; each reported position carries ``marker_noise_mm`` of Gaussian noise per axis.
+    """
+
+    def __init__(
+        self,
+        screen: Screen,
+        robot: RobotGeometry,
+        seed: int,
+        tilt_deg: float = 12.0,
+        wobble_deg: float = 1.5,
+        marker_noise_mm: float = 0.2,
+    ) -> None:
+        self.screen = screen
+        self.robot = robot
+        self._rng = np.random.default_rng(seed)
+        self._wobble = _Wobble.draw(self._rng, wobble_deg)
+        self._tilt_deg = tilt_deg
+        self._noise_m = marker_noise_mm / 1000.0
+
+    def rotation(self, t_ns: int) -> Array:
+        """The body's true rotation at ``t_ns``: -Z into the screen, +Y towards screen-up."""
+        yaw_deg, pitch_deg = self._wobble.at(t_ns)
+        into = -self.screen.normal
+        forward = _deflect(into, self.screen.x_axis, yaw_deg, pitch_deg - self._tilt_deg)
+        return look_rotation(forward, -self.screen.y_axis)
+
+    def true_pose(self, tip_track: PointTrack3, t_ns: int) -> Pose:
+        """The body pose whose tip is exactly at the tip track's point."""
+        return body_pose_for_tip(self.screen, self.robot, np.asarray(tip_track.at(t_ns)), self.rotation(t_ns))
+
+    def sample(self, tip_track: PointTrack3, t_ns: int) -> tuple[Vec3, Quat, bool]:
+        """``(position_m, orientation_xyzw, valid)`` as the mocap system would report them."""
+        from runtime.geometry import matrix_to_quat
+
+        pose = self.true_pose(tip_track, t_ns)
+        p = pose.translation + self._rng.normal(0.0, self._noise_m, size=3)
+        return (float(p[0]), float(p[1]), float(p[2])), matrix_to_quat(pose.rotation), True
+
+
+class SimulatedEyeTracker:
+    """The robot-mounted remote eye tracker: a gaze ray in the tracker's frame, with its faults.
+
+    The ray starts at the participant's eyes (``eye_position_mm``, screen mm, z in front of the
+    screen; the head sways a few mm) and points at the true gaze point, turned by a per-trial
+    calibration offset and per-sample noise. Blinks, short losses and long losses (the head out of
+    the tracking box) make samples invalid: ``(None, None, False, None)``.
+    """
+
+    def __init__(
+        self,
+        screen: Screen,
+        robot: RobotGeometry,
+        eye_position_mm: Vec3,
+        faults: TrackerFaults,
+        seed: int,
+        head_sway_mm: float = 4.0,
+    ) -> None:
+        self.screen = screen
+        self.robot = robot
+        self.eye_position_mm = eye_position_mm
+        self.faults = faults
+        self._seed = seed
+        streams = np.random.default_rng(seed).spawn(5)
+        self._noise_rng, blink_rng, loss_rng, long_rng, misc_rng = streams
+        f = faults
+        self._blinks = Outages(
+            blink_rng, _poisson_gap(f.blink_per_min), lambda rng: float(rng.uniform(f.blink_min_ms, f.blink_max_ms)) / 1e3
+        )
+        self._losses = Outages(
+            loss_rng,
+            _poisson_gap(f.loss_per_min),
+            _lognormal(f.loss_median_ms / 1e3, 0.6, f.loss_min_ms / 1e3, f.loss_max_ms / 1e3),
+        )
+        self._long_losses = Outages(
+            long_rng,
+            _uniform(f.long_loss_every_min_s, f.long_loss_every_max_s),
+            _lognormal(f.long_loss_median_s, 0.5, 0.2, 4.0),
+        )
+        self._sway = _Wobble.draw(misc_rng, 1.0)
+        self._sway_mm = head_sway_mm
+        self._pupil_phase = float(misc_rng.uniform(0, 2 * math.pi))
+        self.offset_deg: tuple[float, float] = (0.0, 0.0)
+        self.start_trial(0)
+
+    def start_trial(self, trial: int) -> None:
+        """Draw the calibration offset of ``trial`` (a new calibration each trial)."""
+        rng = np.random.default_rng([self._seed, trial, 7])
+        magnitude = self.faults.offset_deg * math.exp(0.3 * float(rng.standard_normal()))
+        angle = float(rng.uniform(0, 2 * math.pi))
+        self.offset_deg = (magnitude * math.cos(angle), magnitude * math.sin(angle))
+
+    def eye_mm(self, t_ns: int) -> Array:
+        """Where the eyes are at ``t_ns`` (screen mm)."""
+        sx, sy = self._sway.at(t_ns)
+        x, y, z = self.eye_position_mm
+        return np.array([x + self._sway_mm * sx, y + self._sway_mm * sy, z])
+
+    def valid_at(self, t_ns: int) -> bool:
+        """Whether the eyes are tracked at ``t_ns`` (all three fault processes are consulted)."""
+        blink = self._blinks.covers(t_ns)
+        loss = self._losses.covers(t_ns)
+        away = self._long_losses.covers(t_ns)
+        return not (blink or loss or away)
+
+    def sample(
+        self, gaze_track: PointTrack2, pose: Pose, t_ns: int
+    ) -> tuple[Vec3 | None, Vec3 | None, bool, float | None]:
+        """``(origin_mm, direction, valid, pupil_mm)`` in the tracker frame, given the true body pose."""
+        noise = self._noise_rng.normal(0.0, self.faults.noise_deg_rms / math.sqrt(2), size=2)
+        if not self.valid_at(t_ns):
+            return None, None, False, None
+        eye_mm = self.eye_mm(t_ns)
+        gx, gy = gaze_track.at(t_ns)
+        eye_m = self.screen.to_world_m(eye_mm)
+        target_m = self.screen.to_world_m(np.array([gx, gy, 0.0]))
+        d = (target_m - eye_m) / np.linalg.norm(target_m - eye_m)
+        d = _deflect(d, self.screen.x_axis, self.offset_deg[0] + noise[0], self.offset_deg[1] + noise[1])
+        origin_mm, direction = self.robot.ray_to_tracker(pose, eye_m, d)
+        pupil_mm = 3.5 + 0.3 * math.sin(2 * math.pi * 0.05 * t_ns / 1e9 + self._pupil_phase)
+        return _vec3(origin_mm), _vec3(direction), True, pupil_mm
+
+
+def _vec3(a: Array) -> Vec3:
+    return (float(a[0]), float(a[1]), float(a[2]))

@@ -1,0 +1,120 @@
+"""The models and baselines that rank an episode's candidates, registered by name.
+
+Every model scores candidate rows (higher = more likely chosen); an episode's prediction is its
+best-scoring candidate. Learned models are scikit-learn Pipelines ``(features, classifier)``;
+baselines are estimators too, so the evaluation treats all of them alike.
+
+- ``svm``: the paper's. RBF SVC on the VAP features, probabilities calibrated by Platt scaling
+  (``CalibratedClassifierCV``, sigmoid, 3 folds, one SVC refitted on all data: ``ensemble=False``).
+- ``boost``: ours. Histogram gradient boosting on summary features of the same profiles
+  (:mod:`predictor.summary`): recency-weighted and recent attention, newest sample, time on and
+  since the object, and the same for the best matching cell before a pick.
+- ``nearest``: the candidate nearest to the gaze at the newest valid sample of the window.
+- ``dwell``: the candidate with the most accumulated attention (sum of its VAP) in the window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.pipeline import Pipeline
+from sklearn.svm import SVC
+
+from predictor.dataset import Action
+from predictor.errors import EvaluationError
+from predictor.features import PickProfile, PlaceProfile, split_pick, split_place
+from predictor.series import FloatArray, fill_hold, vap
+from predictor.summary import PickSummary, PlaceSummary
+
+LEARNED = ("svm", "boost")
+BASELINES = ("nearest", "dwell")
+MODELS = (*LEARNED, *BASELINES)
+
+
+@dataclass(frozen=True)
+class FeatureParams:
+    """Feature parameters shared by every model (the paper's defaults)."""
+
+    sigma_mm: float = 60.0
+    window_s: float = 4.0
+    rate_hz: float = 75.0
+    gap_fill: str = "hold"
+
+    @property
+    def window(self) -> int:
+        return round(self.window_s * self.rate_hz)
+
+    def as_kwargs(self) -> dict[str, Any]:
+        return {"sigma_mm": self.sigma_mm, "window_s": self.window_s, "rate_hz": self.rate_hz,
+                "gap_fill": self.gap_fill}
+
+
+class _Baseline(ClassifierMixin, BaseEstimator):  # type: ignore[misc]
+    """Shared parameters of the baselines; ``fit`` learns nothing but the classes."""
+
+    def __init__(self, action: str = "place", sigma_mm: float = 60.0, window_s: float = 4.0,
+                 rate_hz: float = 75.0) -> None:
+        self.action = action
+        self.sigma_mm = sigma_mm
+        self.window_s = window_s
+        self.rate_hz = rate_hz
+
+    def fit(self, X: Any, y: Any) -> _Baseline:
+        self.classes_ = np.unique(np.asarray(y))
+        return self
+
+    def own(self, X: Any) -> FloatArray:
+        X = np.asarray(X, dtype=np.float64)
+        w = round(self.window_s * self.rate_hz)
+        return split_pick(X, w)[0] if self.action == "pick" else split_place(X, w)[0]
+
+    def predict(self, X: Any) -> Any:
+        return self.decision_function(X) > 0
+
+
+class NearestGaze(_Baseline):
+    """Score = minus the distance at the newest valid sample (-inf without any)."""
+
+    def decision_function(self, X: Any) -> FloatArray:
+        last = fill_hold(self.own(X))[:, -1]
+        return np.where(np.isnan(last), -np.inf, -last)
+
+
+class Dwell(_Baseline):
+    """Score = accumulated attention, the sum of the VAP over the window (gaps count zero)."""
+
+    def decision_function(self, X: Any) -> FloatArray:
+        return vap(self.own(X), self.sigma_mm).sum(axis=1)
+
+
+def make_model(name: str, action: Action, params: FeatureParams, random_state: int = 0) -> Any:
+    """A fresh, unfitted model by name."""
+    kw = params.as_kwargs()
+    if name == "svm":
+        features = PickProfile(**kw) if action == "pick" else PlaceProfile(**kw)
+        svc = SVC(kernel="rbf", C=1.0, gamma="scale")
+        clf = CalibratedClassifierCV(svc, method="sigmoid", cv=3, ensemble=False)
+        return Pipeline([("features", features), ("svm", clf)])
+    if name == "boost":
+        summary = PickSummary(**kw) if action == "pick" else PlaceSummary(**kw)
+        gb = HistGradientBoostingClassifier(max_iter=150, learning_rate=0.1, max_leaf_nodes=15,
+                                            early_stopping=False, random_state=random_state)
+        return Pipeline([("features", summary), ("boost", gb)])
+    base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
+    if name == "nearest":
+        return NearestGaze(action=action, **base)
+    if name == "dwell":
+        return Dwell(action=action, **base)
+    raise EvaluationError(f"unknown model {name!r}, expected one of {list(MODELS)}")
+
+
+def scores(model: Any, X: FloatArray) -> FloatArray:
+    """Higher is more likely chosen: P(chosen) for learned models, the baseline's score otherwise."""
+    if hasattr(model, "predict_proba") and not isinstance(model, _Baseline):
+        return np.asarray(model.predict_proba(X))[:, 1]
+    return np.asarray(model.decision_function(X), dtype=np.float64)

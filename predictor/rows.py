@@ -1,0 +1,83 @@
+"""Candidate rows (see :mod:`predictor.features`) for every episode and every window shift.
+
+For each row the distance channels are cut once, ``W + max_shift`` samples ending at the action, so
+the row at shift ``s`` (the window ending ``s`` samples before the action) is a plain slice.
+Samples before the trial's first gaze sample are gaps (NaN).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from predictor.candidates import PickContext, PlaceContext
+from predictor.dataset import Action, Dataset, Episode, TrialSeries
+from predictor.series import FloatArray
+
+
+@dataclass(frozen=True)
+class RowSet:
+    """The rows of one action's episodes: ``segments`` (rows, channels, W + max_shift) distances,
+    ``extra`` (rows, E) context columns, ``y`` chosen (0/1), ``episode`` the row's episode index."""
+
+    action: Action
+    episodes: tuple[Episode, ...]
+    segments: NDArray[np.float32]
+    extra: FloatArray
+    y: NDArray[np.int64]
+    episode: NDArray[np.int64]
+    window: int
+    max_shift: int
+
+    def X(self, shift: int = 0, rows: NDArray[np.int64] | None = None) -> FloatArray:
+        """The feature rows with the window ending ``shift`` samples before the action."""
+        if not 0 <= shift <= self.max_shift:
+            raise ValueError(f"shift {shift}, expected 0..{self.max_shift}")
+        seg = self.segments if rows is None else self.segments[rows]
+        extra = self.extra if rows is None else self.extra[rows]
+        end = seg.shape[2] - shift
+        win = seg[:, :, end - self.window : end].reshape(len(seg), -1)
+        return np.hstack([win.astype(np.float64), extra])
+
+    def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Row indices of the given episodes (sorted, so episodes stay contiguous)."""
+        return np.flatnonzero(np.isin(self.episode, episodes))
+
+
+def _cut(trial: TrialSeries, columns: list[int | None], end: int, length: int) -> NDArray[np.float32]:
+    out = np.full((len(columns), length), np.nan, dtype=np.float32)
+    start = end + 1 - length
+    lo = max(start, 0)
+    for i, c in enumerate(columns):
+        if c is not None:
+            out[i, lo - start :] = trial.distances_mm[lo : end + 1, c]
+    return out
+
+
+def build_rows(dataset: Dataset, action: Action, window: int, max_shift: int) -> RowSet:
+    """Every candidate row of every ``action`` episode of ``dataset``."""
+    episodes = tuple(dataset.of(action))
+    length = window + max_shift
+    n_partners = max((len(p) for e in episodes if isinstance(e.context, PickContext)
+                      for p in e.context.partners), default=0)
+    segs: list[NDArray[np.float32]] = []
+    extra: list[list[float]] = []
+    y: list[int] = []
+    ep_index: list[int] = []
+    for k, e in enumerate(episodes):
+        trial = dataset.trials[e.trial]
+        for i, cid in enumerate(e.candidates):
+            if isinstance(e.context, PickContext):
+                partners = [trial.columns.get(p) for p in e.context.partners[i]]
+                cols = [trial.columns.get(cid), *partners, *[None] * (n_partners - len(partners))]
+                extra.append([float(len(partners))])
+            elif isinstance(e.context, PlaceContext):
+                cols = [trial.columns.get(cid)]
+                extra.append([float(e.context.matches[i]), float(e.context.complete[i])])
+            segs.append(_cut(trial, cols, e.action_index, length))
+            y.append(int(i == e.label))
+            ep_index.append(k)
+    return RowSet(action, episodes, np.stack(segs), np.asarray(extra, dtype=np.float64),
+                  np.asarray(y, dtype=np.int64), np.asarray(ep_index, dtype=np.int64), window, max_shift)

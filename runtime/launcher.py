@@ -1,0 +1,280 @@
+"""The launcher: starts every role as its own process, runs the trials, and ends the session.
+
+Order: router, recorder (the others wait until it listens), the other roles; then each trial is
+``prepare_trial`` (the recorder opens its file and acknowledges), ``start_trial`` (the game starts),
+the game's ``trial_complete`` (or ``duration_s`` for sessions without a game), ``end_trial``
+(the recorder closes the file). Ctrl-C or SIGTERM ends the session early: ``stop`` to every role,
+then SIGTERM, then SIGKILL, all within 5 s. A role that dies is reported with its exit code and the
+last lines of its log, and the session ends with a nonzero status.
+"""
+
+from __future__ import annotations
+
+import datetime
+import logging
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import IO
+
+from runtime import keys
+from runtime.bus import Bus, BusSettings, Publisher
+from runtime.clock import SessionClock
+from runtime.config import SessionConfig
+from runtime.messages import GameEvent, GameState, RoleStatus, SessionControl
+from runtime.role import SessionInfo
+from runtime.status import StatusBoard, StatusView
+
+log = logging.getLogger(__name__)
+
+STOP_GRACE_S = 3.0
+KILL_GRACE_S = 1.5
+
+
+class SessionFailed(Exception):
+    """The session could not complete; the message says why."""
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def resolve_listen(endpoint: str) -> str:
+    """``tcp/127.0.0.1:0`` → the same endpoint with a free port."""
+    if endpoint.endswith(":0"):
+        return f"{endpoint[:-2]}:{free_port()}"
+    return endpoint
+
+
+@dataclass
+class RoleProcess:
+    name: str
+    popen: subprocess.Popen[bytes]
+    log_path: Path
+    log_file: IO[bytes]
+
+    def tail(self, lines: int = 12) -> str:
+        self.log_file.flush()
+        try:
+            text = self.log_path.read_text(errors="replace").splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+
+@dataclass
+class SessionResult:
+    session_dir: Path
+    recordings: list[Path]
+    completed_trials: int
+    exit_code: int
+    failures: list[str] = field(default_factory=list)
+
+
+class Launcher:
+    """Runs one session from a resolved config."""
+
+    def __init__(self, config: SessionConfig, out_dir: Path | None = None, view: bool | None = None):
+        self.config = config
+        s = config.session
+        stamp = datetime.datetime.now().strftime("%Y%m%dT%H%M%S")
+        self.session_id = s.session_id or f"{s.participant}-{stamp}-{os.getpid()}"
+        base = Path(out_dir) if out_dir is not None else Path(s.output_dir)
+        self.session_dir = (base / s.participant / self.session_id).resolve()
+        self.endpoint = resolve_listen(config.bus.listen)
+        self.info = SessionInfo(
+            session_id=self.session_id,
+            epoch_ns=time.time_ns(),
+            time_scale=s.time_scale,
+            connect=(self.endpoint, *config.bus.connect),
+            session_dir=str(self.session_dir),
+            config_json=config.to_json(),
+            multicast_scouting=config.bus.multicast_scouting,
+        )
+        self.clock = SessionClock(self.info.epoch_ns, s.time_scale)
+        self.procs: dict[str, RoleProcess] = {}
+        self.board = StatusBoard(roles=["router", *config.roles.enabled()], trials=len(s.trials))
+        self.events: queue.SimpleQueue[GameEvent] = queue.SimpleQueue()
+        self.interrupted = threading.Event()
+        self.failures: list[str] = []
+        self.view_enabled = sys.stdout.isatty() if view is None else view
+        self.control: Publisher[SessionControl] | None = None
+
+    # --- processes ---
+    def spawn(self, role: str) -> None:
+        info_path = self.session_dir / "session.json"
+        log_path = self.session_dir / "logs" / f"{role}.log"
+        log_file = log_path.open("wb")
+        env = dict(os.environ)
+        if self.config.roles.game is not None and self.config.game.display == "offscreen":
+            env["SDL_VIDEODRIVER"] = "dummy"
+        popen = subprocess.Popen(
+            [sys.executable, "-m", "runtime.role", role, str(info_path)],
+            stdout=log_file,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,  # Ctrl-C reaches the launcher only; it stops the roles in order
+        )
+        self.procs[role] = RoleProcess(role, popen, log_path, log_file)
+
+    def check_processes(self) -> None:
+        for p in self.procs.values():
+            code = p.popen.poll()
+            if code is not None and p.name not in self.board.exited:
+                self.board.exited[p.name] = code
+                msg = f"role {p.name} exited with code {code}; last lines of {p.log_path}:\n{p.tail()}"
+                self.failures.append(msg)
+                raise SessionFailed(msg)
+
+    def stop_all(self, control: Publisher[SessionControl] | None) -> None:
+        if control is not None:
+            try:
+                control.publish(SessionControl(t_ns=self.clock.now_ns(), command="stop"))
+            except Exception as err:  # the bus may be half-closed on a failure path
+                log.warning("could not send stop: %s", err)
+        order = [r for r in self.procs if r != "router"] + (["router"] if "router" in self.procs else [])
+        deadline = time.monotonic() + STOP_GRACE_S
+        for role in order:
+            p = self.procs[role].popen
+            if role == "router":
+                p.send_signal(signal.SIGTERM)
+            while p.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.02)
+        for role in order:
+            p = self.procs[role].popen
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + KILL_GRACE_S
+        for role in order:
+            p = self.procs[role].popen
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                log.warning("role %s did not stop: killed", role)
+                p.kill()
+                p.wait()
+        for rp in self.procs.values():
+            rp.log_file.close()
+
+    # --- bus callbacks (zenoh's thread: short) ---
+    def on_status(self, msg: RoleStatus) -> None:
+        self.board.update_status(msg, time.monotonic())
+
+    def on_state(self, msg: GameState) -> None:
+        self.board.update_game(msg)
+
+    # --- the session ---
+    def wait_until(self, predicate: object, timeout_s: float, what: str) -> None:
+        assert callable(predicate)
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            self.check_processes()
+            if self.interrupted.is_set():
+                raise KeyboardInterrupt
+            if time.monotonic() > deadline:
+                raise SessionFailed(f"timed out after {timeout_s:.0f} s waiting for {what}")
+            time.sleep(0.02)
+
+    def run(self) -> SessionResult:
+        self.session_dir.mkdir(parents=True, exist_ok=True)
+        (self.session_dir / "logs").mkdir(exist_ok=True)
+        (self.session_dir / "session.json").write_text(self.info.to_json())
+        (self.session_dir / "config.yaml").write_text(self.config.to_yaml())
+        previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            self.spawn("router")
+            settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting)
+            with Bus(settings, "launcher", self.clock) as bus, StatusView(self.board, self.view_enabled):
+                self.control = bus.publisher_at(bus.keys.control, SessionControl)
+                bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)
+                bus.subscribe(bus.keys.data(*keys.GAME_STATE), GameState, self.on_state)
+                bus.subscribe(bus.keys.data(*keys.GAME_EVENTS), GameEvent, self.events.put)
+                try:
+                    self.start_roles()
+                    bus.set_state("running")
+                    for index, trial in enumerate(self.config.session.trials):
+                        self.run_trial(index, trial.name, trial.seed, trial.practice)
+                        self.board.completed += 1
+                except KeyboardInterrupt:
+                    self.failures.append("interrupted by a signal")
+                    log.warning("interrupted: stopping every role")
+                except SessionFailed as err:
+                    if str(err) not in self.failures:
+                        self.failures.append(str(err))
+                finally:
+                    self.stop_all(self.control)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            if any(p.popen.poll() is None for p in self.procs.values()):
+                self.stop_all(None)
+        recordings = sorted(self.session_dir.glob("*.mcap"))
+        completed = self.board.completed
+        ok = completed == len(self.config.session.trials) and not self.failures
+        return SessionResult(self.session_dir, recordings, completed, 0 if ok else 1, self.failures)
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        self.interrupted.set()
+
+    def start_roles(self) -> None:
+        timeout = self.config.session.startup_timeout_s
+        roles = self.config.roles.enabled()
+        if "recorder" in roles:
+            self.spawn("recorder")
+            self.wait_until(lambda: self.board.state_of("recorder") == "ready", timeout, "the recorder")
+        for role in roles:
+            if role != "recorder":
+                self.spawn(role)
+        self.wait_until(
+            lambda: all(self.board.state_of(r) in ("ready", "running") for r in roles),
+            timeout,
+            "every role to be ready (" + ", ".join(roles) + ")",
+        )
+
+    def run_trial(self, index: int, name: str, seed: int, practice: bool) -> None:
+        control = self.control
+        assert control is not None
+        cfg = self.config
+        self.board.trial = (index, name)
+        common = {"trial": index, "trial_name": name, "seed": seed, "practice": practice}
+        if "recorder" in cfg.roles.enabled():
+            control.publish(SessionControl(t_ns=self.clock.now_ns(), command="prepare_trial", **common))
+            self.wait_until(
+                lambda: self.board.detail_of("recorder") == f"recording {index}", 10.0, "the recorder's file"
+            )
+        start_ns = self.clock.now_ns()
+        control.publish(SessionControl(t_ns=start_ns, command="start_trial", **common))
+        if cfg.roles.game is not None and cfg.session.duration_s is None:
+            limit_s = cfg.session.trial_timeout_s / cfg.session.time_scale
+            self.wait_until(lambda: self._trial_complete(index), limit_s, f"trial {name} to complete")
+        else:
+            duration_s = cfg.session.duration_s or 10.0
+            end_ns = start_ns + int(duration_s * 1e9)
+            self.wait_until(lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, "")
+        time.sleep(0.2)  # let the last samples of the trial reach the recorder
+        control.publish(SessionControl(t_ns=self.clock.now_ns(), command="end_trial", **common))
+        if "recorder" in cfg.roles.enabled():
+            self.wait_until(
+                lambda: self.board.detail_of("recorder") == f"closed {index}", 10.0, "the recorder to close"
+            )
+
+    def _trial_complete(self, index: int) -> bool:
+        try:
+            while True:
+                ev = self.events.get_nowait()
+                self.board.last_event = ev
+                if ev.kind == "trial_complete" and ev.trial == index:
+                    return True
+        except queue.Empty:
+            return False

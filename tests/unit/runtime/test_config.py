@@ -1,0 +1,100 @@
+"""Config loading: defaults, overrides, and a table of bad configs with their exact messages."""
+
+from pathlib import Path
+
+import pytest
+
+from runtime.cli import main as cli_main
+from runtime.config import load_config, load_config_json, load_config_text
+from runtime.schema import ConfigError
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def test_defaults_follow_the_paper() -> None:
+    c = load_config_text("{}", "empty.yaml")
+    assert (c.screen.width_mm, c.screen.height_mm) == (885.6, 498.1)
+    assert (c.screen.width_px, c.screen.height_px) == (1920, 1080)
+    assert [t.practice for t in c.session.trials] == [True, False, False, False]
+    assert c.game.gripper_s == 1.3
+    assert c.roles.optitrack is not None and c.roles.optitrack.rate_hz == 120.0
+    assert c.roles.eyetracker is not None and c.roles.eyetracker.rate_hz == 75.0
+    assert c.roles.predictor is None
+
+
+def test_roles_listed_are_the_roles_run() -> None:
+    c = load_config_text("roles:\n  optitrack: {backend: natnet, rigid_body: 3}\n  recorder:\n", "x.yaml")
+    assert c.roles.enabled() == ["recorder", "optitrack"]
+    assert c.roles.optitrack is not None and c.roles.optitrack.rigid_body == 3
+
+
+def test_overrides_and_json_round_trip() -> None:
+    c = load_config_text("{}", "x.yaml", ["session.time_scale=20", "roles.optitrack.natnet.command_port=1600"])
+    assert c.session.time_scale == 20.0
+    assert c.roles.optitrack is not None and c.roles.optitrack.natnet.command_port == 1600
+    assert load_config_json(c.to_json()) == c
+
+
+BAD = [
+    ("session:\n  time_scale: 500\n", "bad.yaml:2: session.time_scale: got 500.0; allowed: > 0 and <= 100"),
+    ("session:\n  time_scale: fast\n", "bad.yaml:2: session.time_scale: got 'fast'; expected a number"),
+    (
+        "screen:\n  widht_mm: 3\n",
+        "bad.yaml:2: screen.widht_mm: unknown key; allowed: width_mm, height_mm, width_px, height_px, pose",
+    ),
+    (
+        "roles:\n  optitrack:\n    backend: vicon\n",
+        "bad.yaml:3: roles.optitrack.backend: got 'vicon'; allowed: 'simulated', 'natnet', 'replay'",
+    ),
+    (
+        "roles:\n  optitrack:\n    natnet: {mode: broadcast}\n",
+        "bad.yaml:3: roles.optitrack.natnet.mode: got 'broadcast'; allowed: 'unicast', 'multicast'",
+    ),
+    (
+        "roles:\n  camera: {}\n",
+        "bad.yaml:2: roles.camera: unknown key; allowed: recorder, game, optitrack, eyetracker, handle, fusion,"
+        " participant, predictor",
+    ),
+    (
+        "session:\n  trials:\n    - {name: a, seed: -1}\n",
+        "bad.yaml:3: session.trials[0].seed: got -1; allowed: >= 0",
+    ),
+    ("session:\n  trials:\n    - {seed: 1}\n", "bad.yaml:3: session.trials[0].name: missing; expected a string"),
+    (
+        "screen:\n  pose:\n    origin_m: [1, 2]\n",
+        "bad.yaml:3: screen.pose.origin_m: got 2 values; expected a list of 3 numbers",
+    ),
+    ("game:\n  rows: 3\n  cols: 3\n", "bad.yaml:2: game: rows × cols = 9 must be a multiple of 4 (an even count of the 4 types)"),
+    ("session: [1, 2\n", "bad.yaml:2: <top>: not valid YAML"),
+    ("session: !!python/object:os.system {}\n", "bad.yaml:1: session: YAML tag"),
+    ("game:\n  show_prediction: 1\n", "bad.yaml:2: game.show_prediction: got 1; expected true or false"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_configs_name_file_line_key_and_allowed_values(text: str, message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config_text(text, "bad.yaml")
+    assert str(info.value).startswith(message)
+    assert "\n" not in str(info.value)
+
+
+def test_bad_override_names_the_flag() -> None:
+    with pytest.raises(ConfigError, match=r"^--set: session.time_scale: got 0.0; allowed: > 0"):
+        load_config_text("{}", "x.yaml", ["session.time_scale=0"])
+
+
+def test_cli_exits_2_and_starts_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("session:\n  participant: P1\n  time_scale: -3\n")
+    out = tmp_path / "out"
+    assert cli_main(["run", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"blockcopy: config error: {bad}:3: session.time_scale: got -3.0; allowed: > 0 and <= 100"]
+    assert not out.exists()
+    assert cli_main(["config", "check", str(bad)]) == 2
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "configs").glob("*.yaml")))
+def test_shipped_configs_are_valid(name: str) -> None:
+    load_config(REPO / "configs" / name)
