@@ -19,4 +19,6 @@ def pick(role: str, registry: dict[str, Backend], name: str) -> Backend:
     try:
         return registry[name]
     except KeyError:
-        raise BackendError(f"{role}: unknown backend {name!r}; available: {', '.join(sorted(registry))}") from None
+        raise BackendError(
+            f"{role}: unknown backend {name!r}; available: {', '.join(sorted(registry))}"
+        ) from None

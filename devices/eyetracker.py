@@ -6,14 +6,13 @@ Backends: ``simulated`` (the simulated participant's eyes seen by a tracker with
 
 from __future__ import annotations
 
+from devices.backends import Backend, pick
 from runtime import keys
 from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import robot_geometry, screen_geometry
 from runtime.messages import GazeRay, GazeSegment, TipSegment
 from runtime.role import RoleContext
-
-from devices.backends import Backend, pick
 
 #: The simulated tracker's clock (µs since it booted, as Tobii's device clock) starts before ours.
 SIM_DEVICE_OFFSET_NS = 500_000_000_000
@@ -44,8 +43,12 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
             bus.count("invalid_samples")
         pub.publish(
             GazeRay(
-                t_ns=t, device_t_ns=t + SIM_DEVICE_OFFSET_NS, origin_mm=origin, direction=direction,
-                valid=valid, pupil_mm=pupil,
+                t_ns=t,
+                device_t_ns=t + SIM_DEVICE_OFFSET_NS,
+                origin_mm=origin,
+                direction=direction,
+                valid=valid,
+                pupil_mm=pupil,
             )
         )
     return 0
@@ -70,7 +73,10 @@ def run_replay(ctx: RoleContext, bus: Bus) -> int:
 
 
 BACKENDS: dict[str, Backend] = {
-    "simulated": run_simulated, "tobii": run_tobii, "mouse": run_mouse, "replay": run_replay,
+    "simulated": run_simulated,
+    "tobii": run_tobii,
+    "mouse": run_mouse,
+    "replay": run_replay,
 }
 
 

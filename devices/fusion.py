@@ -30,7 +30,11 @@ class Fusion:
         self.pose = Pose.from_quat(msg.position_m, msg.orientation_xyzw)
         tip = tip_on_screen(self.screen, self.robot, self.pose)
         return TipPosition(
-            t_ns=msg.t_ns, x_mm=float(tip[0]), y_mm=float(tip[1]), z_mm=float(tip[2]), valid=True,
+            t_ns=msg.t_ns,
+            x_mm=float(tip[0]),
+            y_mm=float(tip[1]),
+            z_mm=float(tip[2]),
+            valid=True,
             source_seq=msg.seq,
         )
 
@@ -45,8 +49,13 @@ class Fusion:
         point, distance_mm = hit
         x, y = float(point[0]), float(point[1])
         return ScreenGaze(
-            t_ns=msg.t_ns, x_mm=x, y_mm=y, valid=True, on_screen=self.screen.contains(x, y),
-            eye_distance_mm=distance_mm, source_seq=msg.seq,
+            t_ns=msg.t_ns,
+            x_mm=x,
+            y_mm=y,
+            valid=True,
+            on_screen=self.screen.contains(x, y),
+            eye_distance_mm=distance_mm,
+            source_seq=msg.seq,
         )
 
 

@@ -9,12 +9,11 @@ from __future__ import annotations
 import heapq
 import threading
 
+from devices.backends import Backend, pick
 from runtime import keys
 from runtime.bus import Bus
 from runtime.messages import HandleCommand, HandleEvent
 from runtime.role import RoleContext
-
-from devices.backends import Backend, pick
 
 SIM_DEVICE_OFFSET_NS = 250_000_000_000
 
@@ -74,7 +73,10 @@ def run_replay(ctx: RoleContext, bus: Bus) -> int:
 
 
 BACKENDS: dict[str, Backend] = {
-    "simulated": run_simulated, "serial": run_serial, "keyboard": run_keyboard, "replay": run_replay,
+    "simulated": run_simulated,
+    "serial": run_serial,
+    "keyboard": run_keyboard,
+    "replay": run_replay,
 }
 
 

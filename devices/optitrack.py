@@ -6,14 +6,13 @@ to our own client with ``transport: natnet``), ``natnet`` (Motive), ``replay`` (
 
 from __future__ import annotations
 
+from devices.backends import Backend, pick
 from runtime import keys
 from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import robot_geometry, screen_geometry
 from runtime.messages import RigidBodyPose, TipSegment
 from runtime.role import RoleContext
-
-from devices.backends import Backend, pick
 
 #: The simulated Motive clock starts this long before the session (device timestamps differ).
 SIM_DEVICE_OFFSET_NS = 1_000_000_000_000
@@ -39,9 +38,15 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         position, orientation, valid = mocap.sample(track, t)
         pub.publish(
             RigidBodyPose(
-                t_ns=t, device_t_ns=t + SIM_DEVICE_OFFSET_NS, frame_number=frame, body_id=body_id,
-                body_name=name, position_m=position, orientation_xyzw=orientation,
-                mean_error_m=0.0002 if valid else 0.0, valid=valid,
+                t_ns=t,
+                device_t_ns=t + SIM_DEVICE_OFFSET_NS,
+                frame_number=frame,
+                body_id=body_id,
+                body_name=name,
+                position_m=position,
+                orientation_xyzw=orientation,
+                mean_error_m=0.0002 if valid else 0.0,
+                valid=valid,
             )
         )
         frame += 1

@@ -16,7 +16,15 @@ from typing import Protocol
 
 import numpy as np
 
-from runtime.geometry import Array, Pose, RobotGeometry, Screen, body_pose_for_tip, look_rotation
+from runtime.geometry import (
+    Array,
+    Pose,
+    RobotGeometry,
+    Screen,
+    body_pose_for_tip,
+    look_rotation,
+    matrix_to_quat,
+)
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -191,8 +199,6 @@ class SimulatedMocap:
 
     def sample(self, tip_track: PointTrack3, t_ns: int) -> tuple[Vec3, Quat, bool]:
         """``(position_m, orientation_xyzw, valid)`` as the mocap system would report them."""
-        from runtime.geometry import matrix_to_quat
-
         pose = self.true_pose(tip_track, t_ns)
         p = pose.translation + self._rng.normal(0.0, self._noise_m, size=3)
         return (float(p[0]), float(p[1]), float(p[2])), matrix_to_quat(pose.rotation), True
@@ -225,7 +231,9 @@ class SimulatedEyeTracker:
         self._noise_rng, blink_rng, loss_rng, long_rng, misc_rng = streams
         f = faults
         self._blinks = Outages(
-            blink_rng, _poisson_gap(f.blink_per_min), lambda rng: float(rng.uniform(f.blink_min_ms, f.blink_max_ms)) / 1e3
+            blink_rng,
+            _poisson_gap(f.blink_per_min),
+            lambda rng: float(rng.uniform(f.blink_min_ms, f.blink_max_ms)) / 1e3,
         )
         self._losses = Outages(
             loss_rng,

@@ -32,7 +32,7 @@ from typing import Literal, TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
-from predictor.candidates import BlockCopyRules, PickContext, PlaceContext
+from predictor.candidates import PickContext, PlaceContext
 from predictor.errors import DatasetError
 from predictor.series import FloatArray, grid_ns, resample
 from runtime.messages import GameEvent, GameState, ScreenGaze

@@ -9,6 +9,7 @@ logged at a limited rate, and never reaches the handler.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -57,7 +58,8 @@ class RateLimitedLog:
     """Logs a fault kind at most once per ``period_s``, with how many were suppressed."""
 
     def __init__(self, logger: logging.Logger, period_s: float = 5.0):
-        self._log, self._period, self._last = logger, period_s, {}  # type: dict[str, float]
+        self._log, self._period = logger, period_s
+        self._last: dict[str, float] = {}
         self._suppressed: dict[str, int] = defaultdict(int)
 
     def warn(self, kind: str, text: str) -> None:
@@ -93,7 +95,8 @@ class Publisher(Generic[M]):
 
     @property
     def matching(self) -> bool:
-        return bool(self._pub.matching_status.matching)
+        status: Any = self._pub.matching_status  # an object, always truthy: read .matching
+        return bool(status.matching)
 
 
 class Bus:
@@ -139,10 +142,8 @@ class Bus:
             self._heartbeat.join(timeout=2)
         self.send_status()
         for d in reversed(self._declared):
-            try:
+            with contextlib.suppress(zenoh.ZError):
                 d.undeclare()
-            except zenoh.ZError:
-                pass
         self._declared.clear()
         self._token.undeclare()
         self._session.close()
@@ -182,10 +183,8 @@ class Bus:
             detail=self.detail,
         )
         self._status_seq += 1
-        try:
+        with contextlib.suppress(zenoh.ZError):
             self._status_pub.put(encode(msg))
-        except zenoh.ZError:
-            pass
 
     def _beat(self) -> None:
         while not self._stop.wait(HEARTBEAT_S):

@@ -32,7 +32,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_config_check(args: argparse.Namespace) -> int:
     config = load_config(args.file, args.set or [])
-    print(f"{args.file}: ok ({len(config.session.trials)} trials, roles: {', '.join(config.roles.enabled())})")
+    print(
+        f"{args.file}: ok ({len(config.session.trials)} trials, roles: {', '.join(config.roles.enabled())})"
+    )
     return 0
 
 
@@ -70,7 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(message)s")
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(message)s"
+    )
     try:
         return int(args.func(args))
     except ConfigError as err:

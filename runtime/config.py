@@ -293,7 +293,7 @@ def load_config_text(text: str, source: str, overrides: list[str] | tuple[str, .
         tree.value["roles"] = located_from_plain({name: {} for name in DEFAULT_ROLES})
     roles = tree.value["roles"]
     if isinstance(roles.value, dict):
-        for name, loc in roles.value.items():
+        for _name, loc in roles.value.items():
             if loc.value is None:
                 loc.value = {}
     for ov in overrides:
@@ -326,4 +326,6 @@ def screen_geometry(config: SessionConfig) -> Screen:
 def robot_geometry(config: SessionConfig) -> RobotGeometry:
     """The configured robot (tip and eye-tracker mount) as geometry."""
     r = config.robot
-    return RobotGeometry(np.asarray(r.tip_m), Pose.from_quat(r.tracker_position_m, r.tracker_orientation_xyzw))
+    return RobotGeometry(
+        np.asarray(r.tip_m), Pose.from_quat(r.tracker_position_m, r.tracker_orientation_xyzw)
+    )

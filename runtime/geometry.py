@@ -77,7 +77,7 @@ class Pose:
     def apply(self, local: Array) -> Array:
         return self.rotation @ np.asarray(local, dtype=np.float64) + self.translation
 
-    def rotate(self, local_dir: Array) -> Array:
+    def rotate(self, local_dir: Array | tuple[float, ...]) -> Array:
         return self.rotation @ np.asarray(local_dir, dtype=np.float64)
 
     def inverse(self) -> Pose:
@@ -159,7 +159,7 @@ class Screen:
             return None
         hit = self.to_screen_mm(np.asarray(origin_m) + t * d)
         hit[2] = 0.0
-        return hit, 1000.0 * t
+        return hit, float(1000.0 * t)
 
 
 @dataclass(frozen=True)
@@ -176,7 +176,9 @@ class RobotGeometry:
     def tip_in_world(self, body: Pose) -> Array:
         return body.apply(self.tip_m)
 
-    def ray_to_world(self, body: Pose, origin_mm: Array, direction: Array) -> tuple[Array, Array]:
+    def ray_to_world(
+        self, body: Pose, origin_mm: Array | tuple[float, ...], direction: Array | tuple[float, ...]
+    ) -> tuple[Array, Array]:
         """A tracker-frame gaze ray (origin in mm) in the motion-capture frame (origin in m)."""
         tracker_in_world = body.compose(self.tracker)
         origin_m = tracker_in_world.apply(np.asarray(origin_mm, dtype=np.float64) / 1000.0)
@@ -185,11 +187,16 @@ class RobotGeometry:
     def ray_to_tracker(self, body: Pose, origin_m: Array, direction: Array) -> tuple[Array, Array]:
         """A motion-capture ray in the tracker frame (origin in mm): the inverse of ray_to_world."""
         world_to_tracker = body.compose(self.tracker).inverse()
-        return 1000.0 * world_to_tracker.apply(origin_m), world_to_tracker.rotate(direction)
+        origin_mm: Array = 1000.0 * world_to_tracker.apply(origin_m)
+        return origin_mm, world_to_tracker.rotate(direction)
 
 
 def gaze_on_screen(
-    screen: Screen, robot: RobotGeometry, body: Pose, origin_mm: Array, direction: Array
+    screen: Screen,
+    robot: RobotGeometry,
+    body: Pose,
+    origin_mm: Array | tuple[float, float, float],
+    direction: Array | tuple[float, float, float],
 ) -> tuple[Array, float] | None:
     """The gaze point in screen mm and the eye-to-screen distance in mm, or ``None``."""
     origin_m, dir_world = robot.ray_to_world(body, origin_mm, direction)

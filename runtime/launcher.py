@@ -247,23 +247,36 @@ class Launcher:
         assert control is not None
         cfg = self.config
         self.board.trial = (index, name)
-        common = {"trial": index, "trial_name": name, "seed": seed, "practice": practice}
+
+        def command(kind: str) -> SessionControl:
+            return SessionControl(
+                t_ns=self.clock.now_ns(),
+                command=kind,  # type: ignore[arg-type]
+                trial=index,
+                trial_name=name,
+                seed=seed,
+                practice=practice,
+            )
+
         if "recorder" in cfg.roles.enabled():
-            control.publish(SessionControl(t_ns=self.clock.now_ns(), command="prepare_trial", **common))
+            control.publish(command("prepare_trial"))
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"recording {index}", 10.0, "the recorder's file"
             )
-        start_ns = self.clock.now_ns()
-        control.publish(SessionControl(t_ns=start_ns, command="start_trial", **common))
+        start = command("start_trial")
+        start_ns = start.t_ns
+        control.publish(start)
         if cfg.roles.game is not None and cfg.session.duration_s is None:
             limit_s = cfg.session.trial_timeout_s / cfg.session.time_scale
             self.wait_until(lambda: self._trial_complete(index), limit_s, f"trial {name} to complete")
         else:
             duration_s = cfg.session.duration_s or 10.0
             end_ns = start_ns + int(duration_s * 1e9)
-            self.wait_until(lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, "")
+            self.wait_until(
+                lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, ""
+            )
         time.sleep(0.2)  # let the last samples of the trial reach the recorder
-        control.publish(SessionControl(t_ns=self.clock.now_ns(), command="end_trial", **common))
+        control.publish(command("end_trial"))
         if "recorder" in cfg.roles.enabled():
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"closed {index}", 10.0, "the recorder to close"

@@ -155,9 +155,7 @@ class GameState(Message, frozen=True, kw_only=True):
     highlight_id: str | None = None
 
 
-GameEventKind: TypeAlias = Literal[
-    "trial_start", "pick", "place", "mismatch", "rotate", "trial_complete"
-]
+GameEventKind: TypeAlias = Literal["trial_start", "pick", "place", "mismatch", "rotate", "trial_complete"]
 
 
 class GameEvent(Message, frozen=True, kw_only=True):

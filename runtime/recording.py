@@ -88,7 +88,9 @@ class RecordingWriter:
         meta = {"software_version": __version__, **self.session_metadata}
         self._writer.add_metadata(SESSION_METADATA, meta)
         if self.config_yaml is not None:
-            self._writer.add_attachment(0, 0, CONFIG_ATTACHMENT, "application/yaml", self.config_yaml.encode())
+            self._writer.add_attachment(
+                0, 0, CONFIG_ATTACHMENT, "application/yaml", self.config_yaml.encode()
+            )
         self.flush()
 
     def __enter__(self) -> RecordingWriter:

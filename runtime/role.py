@@ -114,7 +114,9 @@ def make_context(role: str, info: SessionInfo) -> RoleContext:
 
 def run(role: str, info_path: Path, main: Callable[[RoleContext], int] | None = None) -> int:
     logging.basicConfig(
-        level=logging.INFO, format=f"%(asctime)s {role} %(levelname)s %(name)s: %(message)s", stream=sys.stderr
+        level=logging.INFO,
+        format=f"%(asctime)s {role} %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
     )
     ctx = make_context(role, SessionInfo.from_json(info_path.read_text()))
 

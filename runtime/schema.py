@@ -20,9 +20,7 @@ import yaml
 
 T = TypeVar("T")
 
-_STANDARD_TAGS = {
-    "tag:yaml.org,2002:" + t for t in ("map", "seq", "str", "int", "float", "bool", "null")
-}
+_STANDARD_TAGS = {"tag:yaml.org,2002:" + t for t in ("map", "seq", "str", "int", "float", "bool", "null")}
 
 
 class ConfigError(ValueError):
@@ -145,7 +143,9 @@ def build(tp: Any, loc: Located, source: str, path: str) -> Any:
             return tuple(build(args[0], v, source, f"{path}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             fail(f"got {len(value)} values; expected {_describe(tp)}")
-        return tuple(build(a, v, source, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(
+            build(a, v, source, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=False))
+        )
     if origin is dict:
         if not isinstance(value, dict):
             fail(f"got {value!r}; expected a mapping")
@@ -212,7 +212,9 @@ def build_dataclass(cls: type[T], mapping: dict[str, Located], source: str, path
     for key, loc in mapping.items():
         if key not in known:
             sub = f"{path}.{key}" if path else key
-            raise ConfigError(loc.origin or source, loc.line, sub, f"unknown key; allowed: {', '.join(known)}")
+            raise ConfigError(
+                loc.origin or source, loc.line, sub, f"unknown key; allowed: {', '.join(known)}"
+            )
     kwargs: dict[str, Any] = {}
     for name, f in known.items():
         sub = f"{path}.{name}" if path else name

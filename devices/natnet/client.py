@@ -203,6 +203,9 @@ class NatNetClient:
                 data, source = sock.recvfrom(MAX_PACKET_BYTES + 1)
             except (BlockingIOError, InterruptedError):
                 continue
+            except ConnectionError as err:  # an ICMP "port unreachable" echoed back on some systems
+                log.debug("NatNet socket error ignored: %s", err)
+                continue
             packet = self._handle(data, source, self._clock())
             if packet is not None:
                 packets.append(packet)

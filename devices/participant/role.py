@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import queue
 
+from devices.participant.model import Population, SimulatedParticipant, load_population
 from runtime import keys
 from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
 from runtime.role import RoleContext
-
-from devices.participant.model import Population, SimulatedParticipant, load_population
 
 
 def main(ctx: RoleContext) -> int:

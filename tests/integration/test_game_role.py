@@ -95,11 +95,12 @@ def stop_process(p: subprocess.Popen[bytes]) -> None:
             p.wait()
 
 
-@pytest.fixture
-def session(tmp_path: Path) -> Iterator[Session]:
+@pytest.fixture(params=["offscreen", "window"])
+def session(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Session]:
+    """A router and the game role (``window`` uses SDL's dummy driver, so nothing is visible)."""
     port = free_port()
     shots = tmp_path / "shots" / "game.png"
-    text = f"game:\n  display: offscreen\n  state_rate_hz: {STATE_RATE_HZ}\n  screenshot: '{shots}'\n"
+    text = f"game:\n  display: {request.param}\n  state_rate_hz: {STATE_RATE_HZ}\n  screenshot: '{shots}'\n"
     info = SessionInfo(
         session_id=SESSION_ID,
         epoch_ns=time.time_ns(),
@@ -157,15 +158,19 @@ def test_game_role_picks_publishes_state_at_rate_and_stops(session: Session) -> 
         stock0 = next(o for o in state.objects if o.id == "stock/0")
         assert stock0.present and stock0.block_type == 0
 
-        tips.publish(TipPosition(t_ns=clock.now_ns(), x_mm=stock0.x_mm, y_mm=stock0.y_mm, z_mm=20.0, valid=True))
+        x_mm, y_mm = stock0.x_mm, stock0.y_mm
+        at_stock0 = TipPosition(t_ns=clock.now_ns(), x_mm=x_mm, y_mm=y_mm, z_mm=20.0, valid=True)
+        tips.publish(at_stock0)
         wait_for(lambda: (s := got.last_state()) is not None and s.tip_x_mm == stock0.x_mm, 5, "the tip")
         pull = handle.publish(HandleEvent(t_ns=clock.now_ns(), device_t_ns=0, kind="trigger_down"))
 
-        picks = lambda: [e for e in list(got.events) if e.kind == "pick"]  # noqa: E731
+        def picks() -> list[GameEvent]:
+            return [e for e in list(got.events) if e.kind == "pick"]
+
         wait_for(picks, 5, "a pick event")
         pick = picks()[0]
         assert (pick.trial, pick.object_id, pick.block_type, pick.handle_seq) == (1, "stock/0", 0, pull.seq)
-        assert [e.kind for e in got.events][0] == "trial_start"
+        assert got.events[0].kind == "trial_start"
 
         def holding() -> bool:
             s = got.last_state()

@@ -9,7 +9,15 @@ import pytest
 
 from devices.natnet.errors import MalformedPacket, UnsupportedVersion
 from devices.natnet.frame import FrameOfData
-from devices.natnet.frame_parts import AnalogData, Asset, LabeledMarker, MarkerSet, RigidBody, RigidBodyMarkerData, Skeleton
+from devices.natnet.frame_parts import (
+    AnalogData,
+    Asset,
+    LabeledMarker,
+    MarkerSet,
+    RigidBody,
+    RigidBodyMarkerData,
+    Skeleton,
+)
 from devices.natnet.modeldef import (
     CameraDescription,
     MarkerSetDescription,
@@ -20,7 +28,7 @@ from devices.natnet.modeldef import (
     SkeletonDescription,
 )
 from devices.natnet.protocol import decode_packet, encode_packet
-from devices.natnet.sender import ConnectionOptions, Connect, Sender, ServerInfo
+from devices.natnet.sender import Connect, ConnectionOptions, Sender, ServerInfo
 from devices.natnet.simple import MessageString, Request, Response
 from devices.natnet.version import NATNET_3_0, NATNET_4_0, NATNET_4_1, NATNET_4_2, Version
 
@@ -28,30 +36,31 @@ VERSIONS = [Version(2, 0), Version(2, 5), Version(2, 6), Version(2, 9), Version(
             Version(3, 0), Version(3, 1), Version(4, 0), Version(4, 1), Version(4, 2)]
 
 
-def body(body_id: int, version: Version, params: int = 1) -> RigidBody:
-    markers = () if version.at_least(3) else (RigidBodyMarkerData((0.5, 0.25, -0.125), 3, 0.015625),)
-    if markers and not version.at_least(2):
+def body(body_id: int, v: Version, params: int = 1) -> RigidBody:
+    """A body with float32-exact values; before 3.0 it carries its markers (ids and sizes from 2.0)."""
+    if v.at_least(3):
+        markers: tuple[RigidBodyMarkerData, ...] = ()
+    elif v.at_least(2):
+        markers = (RigidBodyMarkerData((0.5, 0.25, -0.125), 3, 0.015625),)
+    else:
         markers = (RigidBodyMarkerData((0.5, 0.25, -0.125)),)
-    return RigidBody(
-        body_id, (0.5, 1.25, -0.75), (0.0, 0.6, 0.0, 0.8) if False else (0.0, 0.5, 0.0, -0.875),
-        0.0009765625 if version.at_least(2) else 0.0,
-        params if version.at_least(2, 6) else 1,
-        markers,
-    )
+    error = 0.0009765625 if v.at_least(2) else 0.0
+    return RigidBody(body_id, (0.5, 1.25, -0.75), (0.0, 0.5, 0.0, -0.875), error,
+                     params if v.at_least(2, 6) else 1, markers)
 
 
 def frame_for(v: Version) -> FrameOfData:
     """A frame with every section this version carries filled, and float32-exact values."""
     marker = LabeledMarker(7 << 16 | 2, (0.5, 0.5, 0.5), 0.0234375,
                            11 if v.at_least(2, 6) else 0, 0.00048828125 if v.at_least(3) else 0.0)
+    asset = Asset(9, (body(90, NATNET_3_0),), (LabeledMarker(9 << 16 | 1, (1.0, 1.0, 1.0), 0.5, 2, 0.25),))
     return FrameOfData(
         frame_number=269007,
         marker_sets=(MarkerSet("tool", ((1.0, 2.0, 3.0), (-1.0, -2.0, -3.0))), MarkerSet("all", ())),
         other_markers_m=((0.125, 0.25, 0.375),),
         rigid_bodies=(body(1, v), body(7, v, params=0)),
         skeletons=(Skeleton(3, (body(30, v), body(31, v))),) if v.at_least(2, 1) else (),
-        assets=(Asset(9, (body(90, NATNET_3_0),), (LabeledMarker(9 << 16 | 1, (1.0, 1.0, 1.0), 0.5, 2, 0.25),)),)
-        if v.at_least(4, 1) else (),
+        assets=(asset,) if v.at_least(4, 1) else (),
         labeled_markers=(marker,) if v.at_least(2, 3) else (),
         force_plates=(AnalogData(1, ((1.5, 2.5), (3.5,))),) if v.at_least(2, 9) else (),
         devices=(AnalogData(2, ((0.75,),)),) if v.at_least(2, 11) else (),
@@ -113,8 +122,8 @@ def test_4_1_adds_section_byte_counts_assets_and_precision_timestamp() -> None:
 
 def test_4_1_section_byte_count_is_checked() -> None:
     data = bytearray(encode_packet(frame_for(NATNET_4_1), NATNET_4_1))
-    struct.pack_into("<i", data, 4 + 8, 999)  # marker-set section claims 999 bytes
-    with pytest.raises(MalformedPacket, match="marker sets: byte count 999 at offset 12"):
+    struct.pack_into("<i", data, 4 + 8, 40)  # marker-set section claims 40 of its 41 bytes
+    with pytest.raises(MalformedPacket, match=r"marker sets: byte count 40 at offset 12 but .* holds 41"):
         decode_packet(bytes(data), NATNET_4_1)
 
 
@@ -141,9 +150,12 @@ def test_4_0_adds_rigid_body_marker_names() -> None:
 
 def test_raw_description_needs_4_1() -> None:
     raw = ModelDefinitions((RawDescription(3, b"x"),))
-    data = encode_packet(raw, NATNET_4_1)
-    with pytest.raises(MalformedPacket, match="type 3 at offset 8 cannot be decoded in NatNet 3.0"):
-        decode_packet(data[:4] + data[4:12] + data[16:], NATNET_3_0)  # same entry without its byte count
+    assert decode_packet(encode_packet(raw, NATNET_4_1), NATNET_4_1) == raw
+    with pytest.raises(ValueError, match=r"needs NatNet 4\.1"):
+        encode_packet(raw, NATNET_3_0)
+    payload = struct.pack("<ii", 1, 3) + b"x"  # one force-plate entry, no byte count before 4.1
+    with pytest.raises(MalformedPacket, match=r"type 3 at offset 8 cannot be decoded in NatNet 3\.0"):
+        decode_packet(struct.pack("<HH", 5, len(payload)) + payload, NATNET_3_0)
 
 
 def test_versions_compare_as_tuples() -> None:

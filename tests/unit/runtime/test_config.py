@@ -29,7 +29,9 @@ def test_roles_listed_are_the_roles_run() -> None:
 
 
 def test_overrides_and_json_round_trip() -> None:
-    c = load_config_text("{}", "x.yaml", ["session.time_scale=20", "roles.optitrack.natnet.command_port=1600"])
+    c = load_config_text(
+        "{}", "x.yaml", ["session.time_scale=20", "roles.optitrack.natnet.command_port=1600"]
+    )
     assert c.session.time_scale == 20.0
     assert c.roles.optitrack is not None and c.roles.optitrack.natnet.command_port == 1600
     assert load_config_json(c.to_json()) == c
@@ -52,19 +54,25 @@ BAD = [
     ),
     (
         "roles:\n  camera: {}\n",
-        "bad.yaml:2: roles.camera: unknown key; allowed: recorder, game, optitrack, eyetracker, handle, fusion,"
-        " participant, predictor",
+        "bad.yaml:2: roles.camera: unknown key; allowed: recorder, game, optitrack, eyetracker, handle,"
+        " fusion, participant, predictor",
     ),
     (
         "session:\n  trials:\n    - {name: a, seed: -1}\n",
         "bad.yaml:3: session.trials[0].seed: got -1; allowed: >= 0",
     ),
-    ("session:\n  trials:\n    - {seed: 1}\n", "bad.yaml:3: session.trials[0].name: missing; expected a string"),
+    (
+        "session:\n  trials:\n    - {seed: 1}\n",
+        "bad.yaml:3: session.trials[0].name: missing; expected a string",
+    ),
     (
         "screen:\n  pose:\n    origin_m: [1, 2]\n",
         "bad.yaml:3: screen.pose.origin_m: got 2 values; expected a list of 3 numbers",
     ),
-    ("game:\n  rows: 3\n  cols: 3\n", "bad.yaml:2: game: rows × cols = 9 must be a multiple of 4 (an even count of the 4 types)"),
+    (
+        "game:\n  rows: 3\n  cols: 3\n",
+        "bad.yaml:2: game: rows × cols = 9 must be a multiple of 4 (an even count of the 4 types)",
+    ),
     ("session: [1, 2\n", "bad.yaml:2: <top>: not valid YAML"),
     ("session: !!python/object:os.system {}\n", "bad.yaml:1: session: YAML tag"),
     ("game:\n  show_prediction: 1\n", "bad.yaml:2: game.show_prediction: got 1; expected true or false"),
