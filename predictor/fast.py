@@ -25,50 +25,59 @@ CHUNK_ROWS = 8192
 
 @dataclass(frozen=True)
 class _Pair:
-    support: FloatArray
-    support_sq: FloatArray
+    """One SVC and its calibrator. ``support_aug`` is ``[2γ s, -γ‖s‖², -γ]`` (one row per support
+    vector), so ``[x, 1, ‖x‖²] · support_aug = -γ‖x - s‖²`` comes out of a single matrix product."""
+
+    support_aug: FloatArray
     dual: FloatArray
     intercept: float
-    gamma: float
     calibrator: Any
-    positive_first: bool
 
 
 @dataclass(frozen=True)
 class FastCalibratedSVC:
-    """P(chosen) of a fitted calibrated binary RBF SVC; ``dtype`` of the inner products."""
+    """P(chosen) of a fitted calibrated binary RBF SVC; ``dtype`` of the matrix product."""
 
     pairs: tuple[_Pair, ...]
     dtype: type = np.float32
 
     @classmethod
     def from_fitted(cls, model: CalibratedClassifierCV, dtype: type = np.float32) -> FastCalibratedSVC:
+        if list(model.classes_) != [0, 1]:
+            raise TypeError(f"expected classes [0, 1], got {list(model.classes_)}")
         pairs = []
         for cc in model.calibrated_classifiers_:
             svc = cc.estimator
-            if not isinstance(svc, SVC) or svc.kernel != "rbf" or len(svc.classes_) != 2:
+            if not isinstance(svc, SVC) or svc.kernel != "rbf" or list(svc.classes_) != [0, 1]:
                 raise TypeError(f"expected a binary RBF SVC inside the calibrator, got {svc!r}")
             sv = np.asarray(svc.support_vectors_, dtype=np.float64)
-            pairs.append(_Pair(sv.astype(dtype), np.einsum("ij,ij->i", sv, sv), svc.dual_coef_[0].astype(np.float64),
-                               float(svc.intercept_[0]), float(svc._gamma), cc.calibrators[0],
-                               bool(model.classes_[1] == svc.classes_[1])))
+            g = float(svc._gamma)
+            aug = np.hstack([2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)])
+            pairs.append(_Pair(np.ascontiguousarray(aug.T, dtype=dtype), svc.dual_coef_[0].astype(dtype),
+                               float(svc.intercept_[0]), cc.calibrators[0]))
         return cls(tuple(pairs), dtype)
 
-    def decision(self, pair: _Pair, X: FloatArray) -> FloatArray:
-        x_sq = np.einsum("ij,ij->i", X, X)
-        dots = (X.astype(self.dtype) @ pair.support.T).astype(np.float64)
-        sq = np.maximum(x_sq[:, None] + pair.support_sq[None, :] - 2.0 * dots, 0.0)
-        return np.exp(-pair.gamma * sq) @ pair.dual + pair.intercept
+    def augment(self, X: FloatArray) -> FloatArray:
+        X = np.asarray(X, dtype=np.float64)
+        aug = np.empty((len(X), X.shape[1] + 2), dtype=self.dtype)
+        aug[:, :-2] = X
+        aug[:, -2] = 1.0
+        aug[:, -1] = np.einsum("ij,ij->i", X, X)
+        return aug
+
+    def decision(self, pair: _Pair, X_aug: FloatArray) -> FloatArray:
+        k = X_aug @ pair.support_aug
+        np.minimum(k, 0.0, out=k)  # -γ‖x - s‖² <= 0; rounding may push it just above
+        np.exp(k, out=k)
+        return (k @ pair.dual).astype(np.float64) + pair.intercept
 
     def proba(self, X: FloatArray) -> FloatArray:
         """P(chosen = 1) of each row of (already transformed) ``X``."""
-        X = np.asarray(X, dtype=np.float64)
         out = np.zeros(len(X))
         for start in range(0, len(X), CHUNK_ROWS):
-            chunk = X[start : start + CHUNK_ROWS]
+            chunk = self.augment(X[start : start + CHUNK_ROWS])
             for pair in self.pairs:
-                p = pair.calibrator.predict(self.decision(pair, chunk))
-                out[start : start + len(chunk)] += p if pair.positive_first else 1.0 - p
+                out[start : start + len(chunk)] += pair.calibrator.predict(self.decision(pair, chunk))
         return out / len(self.pairs)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -180,3 +181,17 @@ def test_interrupt_stops_every_process_and_leaves_a_valid_recording(tmp_path: Pa
     msgs = list(read_messages(path))
     assert len(msgs) > 100
     assert "blockcopy.summary" in read_metadata(path)
+
+
+def test_recording_opens_in_foxglove_reader(
+    ci_session: tuple[subprocess.CompletedProcess[str], float, Path],
+) -> None:
+    tool = REPO / "tools" / "mcap-check"
+    if shutil.which("node") is None or not (tool / "node_modules").is_dir():
+        pytest.skip("node or tools/mcap-check/node_modules missing (make test installs it)")
+    path = _recording(ci_session[2])
+    result = subprocess.run(["node", str(tool / "check.mjs"), str(path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["invalid"] == 0
+    assert summary["messages"] == summary["statistics_message_count"] > 1000

@@ -1,0 +1,362 @@
+"""The simulated participant: sees the game's state, plays it through gaze, tip, trigger and rotate.
+
+:class:`SimulatedParticipant` is called at every new :class:`GameState` and returns the commands
+it has decided on: gaze and tip segments for the simulated eye tracker and motion capture, and
+handle commands for the simulated handle. Every command starts at least ``lookahead_ns`` after the
+call, so the device processes have it before it takes effect, and each segment starts where the
+previous one left the eye or the tip. Episodes are planned whole (see
+:mod:`devices.participant.episodes`) and released a little ahead of time, so a plan can still be
+changed: a trigger waits while the tip is not on the piece, rotations wait for the piece to be held,
+a release waits for the right orientation, and a pick that failed is released and retried.
+"""
+
+from __future__ import annotations
+
+import bisect
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import msgspec
+import numpy as np
+
+from devices.participant.episodes import Command, EpisodePlanner, Gate, Plan, Scene
+from devices.participant.population import ParticipantError, ParticipantParams, Population, ProfileError
+from devices.participant.tracks import GazeTrack, TipTrack, rest_gaze_mm, rest_tip_mm
+from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment, Vec2, Vec3
+
+__all__ = [
+    "ParticipantError",
+    "ParticipantParams",
+    "Population",
+    "ProfileError",
+    "SimulatedParticipant",
+]
+
+log = logging.getLogger(__name__)
+
+MS = 1_000_000
+S = 1_000_000_000
+#: How far ahead of its start each kind of command is released (after the lookahead).
+_HORIZON_NS = {GazeSegment: 150 * MS, TipSegment: 150 * MS, HandleCommand: 60 * MS}
+_MAX_HORIZON_NS = max(_HORIZON_NS.values())
+#: Tip-to-centre distance the participant accepts before pulling or releasing the trigger.
+_AIM_OK_MM = 28.0
+_RETRY_DELAY_NS = 100 * MS
+_MAX_DELAYS = 12
+
+
+@dataclass(order=True)
+class _Pending:
+    start_ns: int
+    order: int
+    command: Command = field(compare=False)
+    gate: Gate = field(compare=False, default="")
+
+
+def _start_of(c: Command) -> int:
+    return c.at_ns if isinstance(c, HandleCommand) else c.start_ns
+
+
+def _shifted(c: Command, delta_ns: int) -> Command:
+    if isinstance(c, HandleCommand):
+        return msgspec.structs.replace(c, at_ns=c.at_ns + delta_ns)
+    return msgspec.structs.replace(c, start_ns=c.start_ns + delta_ns, end_ns=c.end_ns + delta_ns)
+
+
+class SimulatedParticipant:
+    """One simulated person playing the block-copy game.
+
+    ``params``: this person's traits (:meth:`Population.draw`); ``seed``: their episode-to-episode
+    randomness; ``eye_position_mm``: where their eyes are (screen mm), used for visual angles.
+    """
+
+    def __init__(
+        self,
+        params: ParticipantParams,
+        seed: int,
+        screen_width_mm: float,
+        screen_height_mm: float,
+        eye_position_mm: Vec3 | None = None,
+        lookahead_ns: int = 30 * MS,
+    ) -> None:
+        self.params = params
+        self.lookahead_ns = lookahead_ns
+        self.gaze_rest_mm = rest_gaze_mm(screen_width_mm, screen_height_mm)
+        self.tip_rest_mm = rest_tip_mm(screen_width_mm, screen_height_mm)
+        eye = eye_position_mm or (screen_width_mm / 2, screen_height_mm / 2 + 50.0, 650.0)
+        self._rng = np.random.default_rng(seed)
+        self._planner = EpisodePlanner(params, self._rng, eye)
+        self.gaze_track = GazeTrack(self.gaze_rest_mm)  # what has been published
+        self.tip_track = TipTrack(self.tip_rest_mm)
+        self.counters: Counter[str] = Counter()
+        self._seq: Counter[type] = Counter()
+        self._order = 0
+        self._pending: list[_Pending] = []
+        self._trial: int | None = None
+        self._trial_start_ns: dict[int, int] = {}
+        self._plan: Plan | None = None
+        self._pick_ns: int | None = None
+        self._held_seen = False
+        self._delays = 0
+        self._corrections = 0
+        self._done_until: dict[str, int] = {}  # cells believed complete, until the game shows it
+        self._returning_type: int | None = None
+        self._gaze_end: tuple[int, Vec2] = (0, self.gaze_rest_mm)
+        self._tip_end: tuple[int, Vec3] = (0, self.tip_rest_mm)
+
+    # --- public --------------------------------------------------------------------------------
+
+    def on_event(self, event: GameEvent) -> None:
+        """A game event as it happens (optional: the game state alone is enough)."""
+        if event.kind == "trial_start":
+            self._trial_start_ns[event.trial] = event.t_ns
+        elif event.kind == "mismatch" and event.object_id is not None:
+            self._done_until.pop(event.object_id, None)
+
+    def update(self, state: GameState, t_ns: int) -> list[GazeSegment | TipSegment | HandleCommand]:
+        """Look at the game as it is at ``t_ns``; return the commands decided on since last time."""
+        if not state.running:
+            if self._trial is not None and self._pending:
+                self._pending.clear()
+            self._plan = None
+            return []
+        if state.trial != self._trial:
+            self._start_trial(state, t_ns)
+        self._supervise(state, t_ns)
+        return self._emit(state, t_ns)
+
+    # --- planning ------------------------------------------------------------------------------
+
+    def _start_trial(self, state: GameState, t_ns: int) -> None:
+        self._trial = state.trial
+        self._pending.clear()
+        self._done_until.clear()
+        self._returning_type = None
+        start_ns = self._trial_start_ns.get(state.trial, state.t_ns)
+        self._restart_from_published(t_ns)
+        self._plan_pick(state, start_ns, t_ns + self.lookahead_ns + round(self.params.hand_reaction_s * S))
+
+    def _restart_from_published(self, t_ns: int) -> None:
+        """Forget what is pending; continue from where the published segments leave eye and tip."""
+        self._pending.clear()
+        self._plan = None
+        self._pick_ns = None
+        earliest = t_ns + self.lookahead_ns + MS
+        g = self.gaze_track.last
+        g_ns = max(earliest, g.end_ns + 60 * MS if g else 0)
+        self._gaze_end = (g_ns, self.gaze_track.at(g_ns))
+        tip = self.tip_track.last
+        tip_ns = max(earliest, tip.end_ns if tip else 0)
+        self._tip_end = (tip_ns, self.tip_track.at(tip_ns))
+
+    def _believed_done(self, t_ns: int) -> set[str]:
+        self._done_until = {k: v for k, v in self._done_until.items() if v > t_ns}
+        return set(self._done_until)
+
+    def _plan_pick(self, state: GameState, start_ns: int, hand_free_ns: int, retry: bool = False) -> None:
+        prefer = self._plan.dest.id if self._plan is not None and self._plan.intend_wrong and self._plan.dest else None
+        plan = self._planner.pick(
+            Scene.from_state(state), start_ns, hand_free_ns, self._gaze_end, self._tip_end,
+            self._believed_done(state.t_ns), self._returning_type, prefer, retry,
+        )
+        self._install(plan)
+        self._delays = 0
+        if plan is not None:
+            self.counters["picks_planned"] += 1
+
+    def _plan_place(self, state: GameState) -> None:
+        pick = self._plan
+        assert pick is not None
+        plan = self._planner.place(
+            Scene.from_state(state), pick, pick.target.orientation, self._gaze_end, self._tip_end,
+            self._believed_done(state.t_ns),
+        )
+        self._install(plan)
+        self._held_seen = False
+        self._delays = 0
+        self._corrections = 0
+
+    def _install(self, plan: Plan | None) -> None:
+        self._plan = plan
+        if plan is None:
+            return
+        for command, gate in plan.commands:
+            self._push(command, gate)
+        self._gaze_end = plan.gaze_end
+        self._tip_end = plan.tip_end
+
+    def _push(self, command: Command, gate: Gate = "") -> None:
+        self._order += 1
+        bisect.insort(self._pending, _Pending(_start_of(command), self._order, command, gate))
+
+    def _shift_from(self, index: int, delta_ns: int) -> None:
+        for p in self._pending[index:]:
+            p.command = _shifted(p.command, delta_ns)
+            p.start_ns += delta_ns
+        self._gaze_end = (self._gaze_end[0] + delta_ns, self._gaze_end[1])
+        self._tip_end = (self._tip_end[0] + delta_ns, self._tip_end[1])
+
+    # --- supervision ---------------------------------------------------------------------------
+
+    def _supervise(self, state: GameState, t_ns: int) -> None:
+        if state.held is not None:
+            self._held_seen = True
+        plan = self._plan
+        gripper_ns = round(self.params.gripper_s * S)
+        if (
+            plan is not None
+            and plan.action == "place"
+            and not self._held_seen
+            and self._pick_ns is not None
+            and t_ns > self._pick_ns + gripper_ns + 600 * MS
+        ):
+            self._failed_pick(state, t_ns)
+        elif plan is None and state.held is None and state.gripper == "open" and not self._pending:
+            # Nothing planned though the game goes on (a surprise mismatch, a lost piece): pick again.
+            self._restart_from_published(t_ns)
+            self._plan_pick(state, t_ns, t_ns + self.lookahead_ns)
+
+    def _failed_pick(self, state: GameState, t_ns: int) -> None:
+        self.counters["failed_picks"] += 1
+        log.debug("pick at %s ns did not take; releasing and trying again", self._pick_ns)
+        self._restart_from_published(t_ns)
+        self._push(HandleCommand(t_ns=0, at_ns=t_ns + self.lookahead_ns, kind="trigger_up"))
+        hand_free = t_ns + self.lookahead_ns + round(self.params.hand_reaction_s * S)
+        self._plan_pick(state, t_ns, hand_free, retry=True)
+
+    # --- emission ------------------------------------------------------------------------------
+
+    def _emit(self, state: GameState, t_ns: int) -> list[GazeSegment | TipSegment | HandleCommand]:
+        out: list[GazeSegment | TipSegment | HandleCommand] = []
+        earliest = t_ns + self.lookahead_ns
+        blocked: set[type] = set()
+        i = 0
+        while i < len(self._pending):
+            p = self._pending[i]
+            if p.start_ns >= earliest + _MAX_HORIZON_NS:
+                break
+            kind = type(p.command)
+            if kind in blocked or p.start_ns >= earliest + _HORIZON_NS[kind]:
+                i += 1
+                continue
+            if p.start_ns < earliest:  # a late call: the rest of the plan slides
+                self.counters["late_ns"] += earliest - p.start_ns
+                self._shift_from(i, earliest - p.start_ns)
+            verdict = self._gate(p, state, t_ns)
+            if verdict == "wait":
+                blocked.add(kind)
+                i += 1
+                continue
+            if verdict == "delay":
+                self._shift_from(i, _RETRY_DELAY_NS)
+                continue
+            if verdict == "abort":
+                return out
+            del self._pending[i]
+            out.append(self._publish(p.command, t_ns))
+            self._after_publish(p, state, t_ns)
+        return out
+
+    def _publish(self, command: Command, t_ns: int) -> GazeSegment | TipSegment | HandleCommand:
+        kind = type(command)
+        seq = self._seq[kind]
+        self._seq[kind] += 1
+        message = msgspec.structs.replace(command, t_ns=t_ns, seq=seq)
+        if isinstance(message, GazeSegment):
+            self.gaze_track.add(message)
+        elif isinstance(message, TipSegment):
+            self.tip_track.add(message)
+        else:
+            self.counters[message.kind] += 1
+        return message
+
+    def _after_publish(self, p: _Pending, state: GameState, t_ns: int) -> None:
+        plan = self._plan
+        if p.gate == "pick" and plan is not None:
+            assert isinstance(p.command, HandleCommand)
+            self._pick_ns = p.command.at_ns
+            self._returning_type = None
+            self._plan_place(state)
+            if self._plan is None:  # nothing left to place it on: let go
+                self._push(HandleCommand(t_ns=0, at_ns=t_ns + self.lookahead_ns + 200 * MS, kind="trigger_up"))
+        elif p.gate == "release" and plan is not None:
+            assert isinstance(p.command, HandleCommand)
+            release_ns = p.command.at_ns
+            gripper_ns = round(self.params.gripper_s * S)
+            if plan.intend_wrong:
+                self._returning_type = plan.target.block_type
+            else:
+                self._done_until[plan.target.id] = release_ns + gripper_ns + 500 * MS
+            hand_free = release_ns + gripper_ns + round(self.params.hand_reaction_s * S)
+            self._plan_pick(state, release_ns, hand_free)
+
+    def _gate(self, p: _Pending, state: GameState, t_ns: int) -> str:
+        """``go``, ``wait`` (not yet, no harm), ``delay`` (slide the plan) or ``abort`` (replanned)."""
+        if p.gate == "pick":
+            return self._gate_pick(p, state, t_ns)
+        if p.gate == "held":
+            if state.held is not None or self._held_seen:
+                return "go"
+            if p.start_ns >= t_ns + self.lookahead_ns + 40 * MS:
+                return "wait"
+            return "delay"
+        if p.gate == "release":
+            return self._gate_release(p, state, t_ns)
+        return "go"
+
+    def _tip_error_mm(self, state: GameState, target_id: str, at_ns: int) -> float:
+        target = Scene.from_state(state).by_id.get(target_id)
+        if target is None:
+            return math.inf
+        if state.tip_x_mm is not None and state.tip_y_mm is not None:
+            x, y = state.tip_x_mm, state.tip_y_mm
+        else:
+            x, y, _ = self.tip_track.at(at_ns)
+        return math.dist((x, y), (target.x_mm, target.y_mm))
+
+    def _gate_pick(self, p: _Pending, state: GameState, t_ns: int) -> str:
+        plan = self._plan
+        if plan is None:
+            return "abort"
+        piece = Scene.from_state(state).by_id.get(plan.target.id)
+        ready = (
+            piece is not None
+            and piece.present
+            and state.gripper == "open"
+            and self._tip_error_mm(state, plan.target.id, p.start_ns) <= _AIM_OK_MM
+        )
+        if ready:
+            # The piece in the slot may be a fresh one since the plan: use what is there now.
+            assert piece is not None
+            plan.target = piece
+            return "go"
+        self._delays += 1
+        self.counters["trigger_delays"] += 1
+        if self._delays <= _MAX_DELAYS:
+            return "delay"
+        self._restart_from_published(t_ns)
+        self._plan_pick(state, t_ns, t_ns + self.lookahead_ns, retry=True)
+        return "abort"
+
+    def _gate_release(self, p: _Pending, state: GameState, t_ns: int) -> str:
+        plan = self._plan
+        held = state.held
+        if plan is None or held is None:
+            return "go" if held is not None else "wait"
+        if held.orientation != plan.expected_orientation and self._corrections < 3:
+            self._corrections += 1
+            self.counters["rotate_corrections"] += 1
+            presses = (plan.expected_orientation - held.orientation) % 4
+            first = t_ns + self.lookahead_ns + 100 * MS
+            release = first + presses * 400 * MS + 200 * MS
+            self._shift_from(self._pending.index(p), max(0, release - p.start_ns))
+            for k in range(presses):
+                self._push(HandleCommand(t_ns=0, at_ns=first + k * 400 * MS, kind="rotate"))
+            return "wait"
+        if self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM and self._delays < _MAX_DELAYS:
+            self._delays += 1
+            self.counters["trigger_delays"] += 1
+            return "delay"
+        return "go"
