@@ -6,12 +6,12 @@ Backends: ``simulated`` (the simulated participant's eyes seen by a tracker with
 
 from __future__ import annotations
 
-from devices.backends import Backend, pick
+from devices.backends import Backend, BackendError, pick
 from runtime import keys
 from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import robot_geometry, screen_geometry
-from runtime.messages import GazeRay, GazeSegment, TipSegment
+from runtime.messages import GazeRay, GazeSegment, SessionControl, TipSegment
 from runtime.role import RoleContext
 
 #: The simulated tracker's clock (µs since it booted, as Tobii's device clock) starts before ours.
@@ -19,24 +19,30 @@ SIM_DEVICE_OFFSET_NS = 500_000_000_000
 
 
 def run_simulated(ctx: RoleContext, bus: Bus) -> int:
+    from devices.participant.model import load_population
     from devices.participant.tracks import GazeTrack, TipTrack
     from devices.simulated import SimulatedEyeTracker, SimulatedMocap
 
     cfg = ctx.config.roles.eyetracker
     participant = ctx.config.roles.participant
     assert cfg is not None
-    seed = participant.seed if participant is not None else 0
-    eye_mm = participant.eye_position_mm if participant is not None else (442.8, 300.0, 650.0)
+    if participant is None:
+        raise BackendError("eyetracker: the simulated backend needs the participant role")
+    seed = participant.seed
+    faults = load_population(participant.profile).draw_for(seed).tracker_faults()
     screen, robot = screen_geometry(ctx.config), robot_geometry(ctx.config)
     gaze, tip = GazeTrack(), TipTrack()
     mocap = SimulatedMocap(screen, robot, seed=1000 + seed)
-    tracker = SimulatedEyeTracker(screen, robot, eye_mm, seed=2000 + seed)
+    tracker = SimulatedEyeTracker(screen, robot, participant.eye_position_mm, faults, seed=2000 + seed)
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_GAZE), GazeSegment, gaze.add)
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, tip.add)
     pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
     bus.set_state("ready")
     ticker = Ticker(ctx.clock, cfg.rate_hz)
     while not ctx.stop.is_set():
+        for control in drain(ctx):
+            if control.command == "start_trial":
+                tracker.start_trial(control.trial)  # a new calibration, a new offset
         t = ticker.wait()
         origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
         if not valid:
@@ -52,6 +58,13 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
             )
         )
     return 0
+
+
+def drain(ctx: RoleContext) -> list[SessionControl]:
+    out = []
+    while not ctx.controls.empty():
+        out.append(ctx.controls.get_nowait())
+    return out
 
 
 def run_tobii(ctx: RoleContext, bus: Bus) -> int:

@@ -27,6 +27,10 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     track = TipTrack()
     mocap = SimulatedMocap(screen_geometry(ctx.config), robot_geometry(ctx.config), seed=_seed(ctx))
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, track.add)
+    if cfg.transport == "natnet":
+        from devices.natnet_role import run_loopback
+
+        return run_loopback(ctx, bus, lambda t: mocap.sample(track, t), SIM_DEVICE_OFFSET_NS)
     pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
     name = str(cfg.rigid_body)
     body_id = cfg.rigid_body if isinstance(cfg.rigid_body, int) else 1

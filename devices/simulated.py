@@ -218,14 +218,14 @@ class SimulatedEyeTracker:
         screen: Screen,
         robot: RobotGeometry,
         eye_position_mm: Vec3,
-        faults: TrackerFaults,
-        seed: int,
+        faults: TrackerFaults | None = None,
+        seed: int = 0,
         head_sway_mm: float = 4.0,
     ) -> None:
         self.screen = screen
         self.robot = robot
         self.eye_position_mm = eye_position_mm
-        self.faults = faults
+        self.faults = faults = faults or TrackerFaults()
         self._seed = seed
         streams = np.random.default_rng(seed).spawn(5)
         self._noise_rng, blink_rng, loss_rng, long_rng, misc_rng = streams

@@ -61,7 +61,9 @@ class TrialInfo:
     @classmethod
     def from_metadata(cls, path: Path, meta: dict[str, str]) -> TrialInfo:
         if "participant" not in meta:
-            raise DatasetError(f"{path}: metadata {SESSION_METADATA!r} has no 'participant' (keys: {sorted(meta)})")
+            raise DatasetError(
+                f"{path}: metadata {SESSION_METADATA!r} has no 'participant' (keys: {sorted(meta)})"
+            )
         try:
             trial = int(meta.get("trial", "0"))
         except ValueError as err:
@@ -112,7 +114,25 @@ class Episode:
     after_mismatch: bool = False
 
     @property
+    def n_valid(self) -> int:
+        """Candidates that are reasonable choices: a stock piece with an open matching cell, or an
+        open cell matching the held piece (at least 1)."""
+        if isinstance(self.context, PickContext):
+            n = sum(1 for p in self.context.partners if p)
+        else:
+            n = sum(
+                1 for m, c in zip(self.context.matches, self.context.complete, strict=True) if m and not c
+            )
+        return max(n, 1)
+
+    @property
     def chance(self) -> float:
+        """The paper's chance: a random pick among the valid candidates."""
+        return 1.0 / self.n_valid
+
+    @property
+    def uniform_chance(self) -> float:
+        """A random pick among all candidates."""
         return 1.0 / len(self.candidates)
 
 
@@ -168,8 +188,10 @@ def _read_streams(path: Path) -> _Streams:
             streams.events.append(msg)
     for name in ("gaze", "states", "events"):
         if not getattr(streams, name):
-            raise DatasetError(f"{path}: no {name} messages (channels ending in {GAZE_STREAM}, "
-                               f"{STATE_STREAM}, {EVENTS_STREAM} are needed)")
+            raise DatasetError(
+                f"{path}: no {name} messages (channels ending in {GAZE_STREAM}, "
+                f"{STATE_STREAM}, {EVENTS_STREAM} are needed)"
+            )
     streams.gaze.sort(key=lambda m: m.t_ns)
     streams.states.sort(key=lambda m: m.t_ns)
     streams.events.sort(key=lambda m: (m.t_ns, m.seq))
@@ -179,8 +201,10 @@ def _read_streams(path: Path) -> _Streams:
 def _gaze_grid(gaze: list[ScreenGaze], rate_hz: float) -> tuple[NDArray[np.int64], FloatArray]:
     t = np.array([g.t_ns for g in gaze], dtype=np.int64)
     xy = np.array(
-        [(g.x_mm, g.y_mm) if g.valid and g.x_mm is not None and g.y_mm is not None else (np.nan, np.nan)
-         for g in gaze],
+        [
+            (g.x_mm, g.y_mm) if g.valid and g.x_mm is not None and g.y_mm is not None else (np.nan, np.nan)
+            for g in gaze
+        ],
         dtype=np.float64,
     )
     grid = grid_ns(int(t[0]), int(t[-1]), rate_hz)

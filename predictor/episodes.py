@@ -68,17 +68,28 @@ def _pick(
 ) -> Episode | None:
     ctx = rules.pick(state)
     if ev.object_id not in ctx.candidates:
-        log.warning("%s: pick of %r at %d ns is not a present stock piece %s; episode skipped",
-                    trial.info.path, ev.object_id, ev.t_ns, ctx.candidates)
+        log.warning(
+            "%s: pick of %r at %d ns is not a present stock piece %s; episode skipped",
+            trial.info.path,
+            ev.object_id,
+            ev.t_ns,
+            ctx.candidates,
+        )
         return None
     start, end = _window(trial, cursor.start_ns, ev.t_ns)
     if end < 0:
         return None
     return Episode(
-        action="pick", trial=index, start_index=start, action_index=end,
-        duration_ns=ev.t_ns - cursor.start_ns, candidates=ctx.candidates,
-        label=ctx.candidates.index(ev.object_id), context=ctx,
-        low_chance=rules.pick_is_low_chance(ctx), after_mismatch=cursor.after_mismatch,
+        action="pick",
+        trial=index,
+        start_index=start,
+        action_index=end,
+        duration_ns=ev.t_ns - cursor.start_ns,
+        candidates=ctx.candidates,
+        label=ctx.candidates.index(ev.object_id),
+        context=ctx,
+        low_chance=rules.pick_is_low_chance(ctx),
+        after_mismatch=cursor.after_mismatch,
     )
 
 
@@ -96,9 +107,15 @@ def _place(
         raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
     start, end = _window(trial, cursor.start_ns, ev.t_ns)
     return Episode(
-        action="place", trial=index, start_index=start, action_index=end,
-        duration_ns=ev.t_ns - cursor.start_ns, candidates=ctx.candidates,
-        label=ctx.candidates.index(ev.object_id), context=ctx, low_chance=rules.place_is_low_chance(ctx),
+        action="place",
+        trial=index,
+        start_index=start,
+        action_index=end,
+        duration_ns=ev.t_ns - cursor.start_ns,
+        candidates=ctx.candidates,
+        label=ctx.candidates.index(ev.object_id),
+        context=ctx,
+        low_chance=rules.place_is_low_chance(ctx),
     )
 
 

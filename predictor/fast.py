@@ -52,9 +52,17 @@ class FastCalibratedSVC:
                 raise TypeError(f"expected a binary RBF SVC inside the calibrator, got {svc!r}")
             sv = np.asarray(svc.support_vectors_, dtype=np.float64)
             g = float(svc._gamma)
-            aug = np.hstack([2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)])
-            pairs.append(_Pair(np.ascontiguousarray(aug.T, dtype=dtype), svc.dual_coef_[0].astype(dtype),
-                               float(svc.intercept_[0]), cc.calibrators[0]))
+            aug = np.hstack(
+                [2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)]
+            )
+            pairs.append(
+                _Pair(
+                    np.ascontiguousarray(aug.T, dtype=dtype),
+                    svc.dual_coef_[0].astype(dtype),
+                    float(svc.intercept_[0]),
+                    cc.calibrators[0],
+                )
+            )
         return cls(tuple(pairs), dtype)
 
     def augment(self, X: FloatArray) -> FloatArray:

@@ -28,11 +28,12 @@ PICK_EXTRA = 1
 PLACE_EXTRA = 2
 
 
-class _WindowTransformer(TransformerMixin, BaseEstimator):  # type: ignore[misc]
+class _WindowTransformer(TransformerMixin, BaseEstimator):
     """Common parameters: σ (mm), window length (s), sample rate (Hz), gap filling."""
 
-    def __init__(self, sigma_mm: float = 60.0, window_s: float = 4.0, rate_hz: float = 75.0,
-                 gap_fill: str = "hold") -> None:
+    def __init__(
+        self, sigma_mm: float = 60.0, window_s: float = 4.0, rate_hz: float = 75.0, gap_fill: str = "hold"
+    ) -> None:
         self.sigma_mm = sigma_mm
         self.window_s = window_s
         self.rate_hz = rate_hz

@@ -50,15 +50,20 @@ class FeatureParams:
         return round(self.window_s * self.rate_hz)
 
     def as_kwargs(self) -> dict[str, Any]:
-        return {"sigma_mm": self.sigma_mm, "window_s": self.window_s, "rate_hz": self.rate_hz,
-                "gap_fill": self.gap_fill}
+        return {
+            "sigma_mm": self.sigma_mm,
+            "window_s": self.window_s,
+            "rate_hz": self.rate_hz,
+            "gap_fill": self.gap_fill,
+        }
 
 
-class _Baseline(ClassifierMixin, BaseEstimator):  # type: ignore[misc]
+class _Baseline(ClassifierMixin, BaseEstimator):
     """Shared parameters of the baselines; ``fit`` learns nothing but the classes."""
 
-    def __init__(self, action: str = "place", sigma_mm: float = 60.0, window_s: float = 4.0,
-                 rate_hz: float = 75.0) -> None:
+    def __init__(
+        self, action: str = "place", sigma_mm: float = 60.0, window_s: float = 4.0, rate_hz: float = 75.0
+    ) -> None:
         self.action = action
         self.sigma_mm = sigma_mm
         self.window_s = window_s
@@ -97,13 +102,18 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
     kw = params.as_kwargs()
     if name == "svm":
         features = PickProfile(**kw) if action == "pick" else PlaceProfile(**kw)
-        svc = SVC(kernel="rbf", C=1.0, gamma="scale")
+        svc = SVC(kernel="rbf", C=1.0, gamma="scale", cache_size=1000)
         clf = CalibratedClassifierCV(svc, method="sigmoid", cv=3, ensemble=False)
         return Pipeline([("features", features), ("svm", clf)])
     if name == "boost":
         summary = PickSummary(**kw) if action == "pick" else PlaceSummary(**kw)
-        gb = HistGradientBoostingClassifier(max_iter=150, learning_rate=0.1, max_leaf_nodes=15,
-                                            early_stopping=False, random_state=random_state)
+        gb = HistGradientBoostingClassifier(
+            max_iter=100,
+            learning_rate=0.1,
+            max_leaf_nodes=15,
+            early_stopping=False,
+            random_state=random_state,
+        )
         return Pipeline([("features", summary), ("boost", gb)])
     base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
     if name == "nearest":

@@ -46,6 +46,22 @@ class RowSet:
         return np.flatnonzero(np.isin(self.episode, episodes))
 
 
+def max_partners(context: PickContext | PlaceContext) -> int:
+    return max((len(p) for p in context.partners), default=0) if isinstance(context, PickContext) else 0
+
+
+def row_layout(
+    context: PickContext | PlaceContext, i: int, n_partners: int
+) -> tuple[list[str | None], list[float]]:
+    """Candidate ``i``'s row: the objects whose distance windows it holds (``None``: padding), and its
+    context columns. The one definition of a row, used offline and online."""
+    if isinstance(context, PickContext):
+        partners: list[str | None] = list(context.partners[i])
+        ids = [context.candidates[i], *partners, *[None] * (n_partners - len(partners))]
+        return ids, [float(len(partners))]
+    return [context.candidates[i]], [float(context.matches[i]), float(context.complete[i])]
+
+
 def _cut(trial: TrialSeries, columns: list[int | None], end: int, length: int) -> NDArray[np.float32]:
     out = np.full((len(columns), length), np.nan, dtype=np.float32)
     start = end + 1 - length
@@ -60,24 +76,30 @@ def build_rows(dataset: Dataset, action: Action, window: int, max_shift: int) ->
     """Every candidate row of every ``action`` episode of ``dataset``."""
     episodes = tuple(dataset.of(action))
     length = window + max_shift
-    n_partners = max((len(p) for e in episodes if isinstance(e.context, PickContext)
-                      for p in e.context.partners), default=0)
+    n_partners = max((max_partners(e.context) for e in episodes), default=0)
     segs: list[NDArray[np.float32]] = []
     extra: list[list[float]] = []
     y: list[int] = []
     ep_index: list[int] = []
     for k, e in enumerate(episodes):
         trial = dataset.trials[e.trial]
-        for i, cid in enumerate(e.candidates):
-            if isinstance(e.context, PickContext):
-                partners = [trial.columns.get(p) for p in e.context.partners[i]]
-                cols = [trial.columns.get(cid), *partners, *[None] * (n_partners - len(partners))]
-                extra.append([float(len(partners))])
-            elif isinstance(e.context, PlaceContext):
-                cols = [trial.columns.get(cid)]
-                extra.append([float(e.context.matches[i]), float(e.context.complete[i])])
-            segs.append(_cut(trial, cols, e.action_index, length))
+        for i in range(len(e.candidates)):
+            ids, ctx = row_layout(e.context, i, n_partners)
+            segs.append(
+                _cut(
+                    trial, [None if o is None else trial.columns.get(o) for o in ids], e.action_index, length
+                )
+            )
+            extra.append(ctx)
             y.append(int(i == e.label))
             ep_index.append(k)
-    return RowSet(action, episodes, np.stack(segs), np.asarray(extra, dtype=np.float64),
-                  np.asarray(y, dtype=np.int64), np.asarray(ep_index, dtype=np.int64), window, max_shift)
+    return RowSet(
+        action,
+        episodes,
+        np.stack(segs),
+        np.asarray(extra, dtype=np.float64),
+        np.asarray(y, dtype=np.int64),
+        np.asarray(ep_index, dtype=np.int64),
+        window,
+        max_shift,
+    )

@@ -31,7 +31,9 @@ class EpisodeGrid:
         width = int(counts.max())
         offs = np.arange(width)
         index = np.where(offs[None, :] < counts[:, None], starts[:, None] + offs[None, :], -1)
-        label_pos = np.array([int(np.flatnonzero(y[s : s + c])[0]) for s, c in zip(starts, counts, strict=True)])
+        label_pos = np.array(
+            [int(np.flatnonzero(y[s : s + c])[0]) for s, c in zip(starts, counts, strict=True)]
+        )
         rng = np.random.default_rng(seed)
         return cls(index, label_pos, rng.random(index.shape) * TIE_JITTER)
 

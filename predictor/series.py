@@ -24,7 +24,7 @@ FloatArray: TypeAlias = NDArray[np.float64]
 
 def grid_ns(start_ns: int, end_ns: int, rate_hz: float) -> NDArray[np.int64]:
     """Grid times from ``start_ns`` up to ``end_ns`` inclusive, at ``rate_hz``."""
-    n = int(np.floor((end_ns - start_ns) * rate_hz / 1e9)) + 1
+    n = int(np.floor((end_ns - start_ns) * rate_hz / 1e9 + 1e-6)) + 1
     return start_ns + np.round(np.arange(max(n, 0)) * (1e9 / rate_hz)).astype(np.int64)
 
 

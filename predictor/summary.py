@@ -20,7 +20,7 @@ N_SUMMARY = 8
 
 def summarise(p: FloatArray, rate_hz: float) -> FloatArray:
     """Summary features (n, 8) of profiles ``p`` (n, W)."""
-    n, w = p.shape
+    w = p.shape[1]
     age_s = (w - 1 - np.arange(w)) / rate_hz
     recent = [p[:, age_s < s].mean(axis=1) for s in (0.5, 1.0)]
     decays = [np.exp(-age_s / tau) for tau in (0.25, 1.0)]
@@ -40,7 +40,9 @@ class PickSummary(_WindowTransformer):
         own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float64), self.window)
         p_own = self.profile(own)
         p_best = best_partner(self.profile(partners))
-        return np.hstack([summarise(p_own, self.rate_hz), summarise(p_best, self.rate_hz), n_partners[:, None]])
+        return np.hstack(
+            [summarise(p_own, self.rate_hz), summarise(p_best, self.rate_hz), n_partners[:, None]]
+        )
 
 
 class PlaceSummary(_WindowTransformer):

@@ -63,11 +63,15 @@ class Ticker:
     def next_ns(self) -> int:
         return self._start_ns + round(self._k * self._period_ns)
 
+    #: A process later than this (session time) skips the missed ticks instead of catching up.
+    MAX_CATCH_UP_NS = 1_000_000_000
+
     def wait(self) -> int:
-        """Sleep until the next tick; return its session time. Ticks missed while late are
-        skipped, so a stalled process resumes at the nominal rate instead of bursting."""
+        """Sleep until the next tick; return its session time. A process that fell behind (the OS
+        did not run it in time) catches up tick by tick, so the count stays nominal; one that
+        stalled for over a second of session time skips the missed ticks instead."""
         now = self._clock.now_ns()
-        if now - self.next_ns > 2 * self._period_ns:
+        if now - self.next_ns > self.MAX_CATCH_UP_NS:
             self._k = int((now - self._start_ns) / self._period_ns)
         t = self.next_ns
         self._clock.sleep_until(t)

@@ -17,7 +17,15 @@ import numpy as np
 
 from devices.participant.gaze import MS, Aim, GazePlanner
 from devices.participant.population import ParticipantParams
-from runtime.messages import GameObject, GameState, GazeSegment, HandleCommand, HandleKind, TipSegment, Vec2, Vec3
+from runtime.messages import (
+    GameObject,
+    GameState,
+    GazeSegment,
+    HandleCommand,
+    TipSegment,
+    Vec2,
+    Vec3,
+)
 
 S = 1_000_000_000
 Command: TypeAlias = GazeSegment | TipSegment | HandleCommand
@@ -152,11 +160,16 @@ class EpisodePlanner:
             duration_s = _lognormal_episode(self.rng, self.p.pick_mean_s, self.p.pick_sd_s, self.p.pick_min_s)
         act_ns = episode_start_ns + round(duration_s * S)
         goal = self._tip_goal(target)
-        reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, target, max(hand_free_ns, tip_from[0]), act_ns)
-        tip = TipSegment(t_ns=0, start_ns=reach_start, end_ns=reach_end, from_mm=tip_from[1], to_mm=goal,
-                         target_id=target.id)
+        free_ns = max(hand_free_ns, tip_from[0])
+        reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, target, free_ns, act_ns)
+        tip = TipSegment(
+            t_ns=0, start_ns=reach_start, end_ns=reach_end, from_mm=tip_from[1], to_mm=goal,
+            target_id=target.id,
+        )
         no_look = bool(self.rng.random() < self.p.p_no_look)
-        segments, gaze_end = self._pick_gaze(scene, open_cells, pieces, target, dest, gaze_from, act_ns, no_look)
+        segments, gaze_end = self._pick_gaze(
+            open_cells, pieces, target, dest, gaze_from, act_ns, no_look
+        )
         commands: list[tuple[Command, Gate]] = [(s, "") for s in segments]
         commands.append((tip, ""))
         commands.append((HandleCommand(t_ns=0, at_ns=act_ns, kind="trigger_down"), "pick"))
@@ -164,7 +177,6 @@ class EpisodePlanner:
 
     def _pick_gaze(
         self,
-        scene: Scene,
         open_cells: list[GameObject],
         pieces: list[GameObject],
         target: GameObject,
@@ -230,7 +242,8 @@ class EpisodePlanner:
             return None
         dest = pick.dest if pick.dest is not None and pick.dest in matching else self._pick_one(matching)
         held_ns = pick.action_ns + round(p.gripper_s * S)
-        act_ns = pick.action_ns + round(_lognormal_episode(self.rng, p.place_mean_s, p.place_sd_s, p.place_min_s) * S)
+        duration_s = _lognormal_episode(self.rng, p.place_mean_s, p.place_sd_s, p.place_min_s)
+        act_ns = pick.action_ns + round(duration_s * S)
         needed = (dest.orientation - held_orientation) % 4
         wrong = bool(self.rng.random() < p.p_wrong_orientation)
         presses = needed
@@ -301,16 +314,14 @@ class EpisodePlanner:
                 return g.aim(self._pick_one(open_cells))
             return g.aim(self._pick_one(pieces))
 
-        look = self._look_ns(p.place_look_median_s, p.place_look_sigma, p.place_look_min_s, p.place_look_max_s)
+        look = self._look_ns(
+            p.place_look_median_s, p.place_look_sigma, p.place_look_min_s, p.place_look_max_s
+        )
         final = g.aim(final_obj, keep=9)
         t0, p0 = gaze_from
-        segments, t_land = g.approach(t0, p0, aims, filler, 0 if no_look else 1, final, max(act_ns - look, t0))
+        filler_at = 0 if no_look else 1  # the first look after the pick goes to the destination
+        segments, t_land = g.approach(t0, p0, aims, filler, filler_at, final, max(act_ns - look, t0))
         leave_ns = max(act_ns + self._normal_ns(p.after_place_mean_s, p.after_place_sd_s, 0.15, 1.0),
                        t_land + 100 * MS)
         segments += g.dwell(t_land, final.point_mm, final_obj, leave_ns)
         return segments, (leave_ns, segments[-1].to_mm)
-
-
-def handle(kind: HandleKind, at_ns: int) -> HandleCommand:
-    """A planned handle command (``t_ns`` is set when it is published)."""
-    return HandleCommand(t_ns=0, at_ns=at_ns, kind=kind)

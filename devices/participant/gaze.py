@@ -8,6 +8,7 @@ them fit exactly, so the drawn distribution survives (the factor stays within ab
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -70,7 +71,7 @@ class GazePlanner:
 
     def _saccades_ns(self, p0: Vec2, aims: list[Aim], final: Aim) -> int:
         points = [p0, *(a.point_mm for a in aims), final.point_mm]
-        return sum(self.saccade_ns(a, b) for a, b in zip(points, points[1:], strict=False))
+        return sum(self.saccade_ns(a, b) for a, b in itertools.pairwise(points))
 
     def approach(
         self,

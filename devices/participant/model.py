@@ -23,7 +23,7 @@ import numpy as np
 
 from devices.participant.episodes import Command, EpisodePlanner, Gate, Plan, Scene
 from devices.participant.population import ParticipantError, ParticipantParams, Population, ProfileError
-from devices.participant.tracks import GazeTrack, TipTrack, rest_gaze_mm, rest_tip_mm
+from devices.participant.tracks import GAZE_REST_MM, TIP_REST_MM, GazeTrack, TipTrack
 from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment, Vec2, Vec3
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "Population",
     "ProfileError",
     "SimulatedParticipant",
+    "load_population",
 ]
 
 log = logging.getLogger(__name__)
@@ -65,6 +66,11 @@ def _shifted(c: Command, delta_ns: int) -> Command:
     return msgspec.structs.replace(c, start_ns=c.start_ns + delta_ns, end_ns=c.end_ns + delta_ns)
 
 
+def load_population(profile: str) -> Population:
+    """The population of a bundled profile name (``default``) or of a YAML file."""
+    return Population.named(profile)
+
+
 class SimulatedParticipant:
     """One simulated person playing the block-copy game.
 
@@ -83,8 +89,8 @@ class SimulatedParticipant:
     ) -> None:
         self.params = params
         self.lookahead_ns = lookahead_ns
-        self.gaze_rest_mm = rest_gaze_mm(screen_width_mm, screen_height_mm)
-        self.tip_rest_mm = rest_tip_mm(screen_width_mm, screen_height_mm)
+        self.gaze_rest_mm = GAZE_REST_MM  # the device tracks' defaults, so both start alike
+        self.tip_rest_mm = TIP_REST_MM
         eye = eye_position_mm or (screen_width_mm / 2, screen_height_mm / 2 + 50.0, 650.0)
         self._rng = np.random.default_rng(seed)
         self._planner = EpisodePlanner(params, self._rng, eye)
@@ -156,7 +162,8 @@ class SimulatedParticipant:
         return set(self._done_until)
 
     def _plan_pick(self, state: GameState, start_ns: int, hand_free_ns: int, retry: bool = False) -> None:
-        prefer = self._plan.dest.id if self._plan is not None and self._plan.intend_wrong and self._plan.dest else None
+        last = self._plan
+        prefer = last.dest.id if last is not None and last.intend_wrong and last.dest is not None else None
         plan = self._planner.pick(
             Scene.from_state(state), start_ns, hand_free_ns, self._gaze_end, self._tip_end,
             self._believed_done(state.t_ns), self._returning_type, prefer, retry,
@@ -280,7 +287,8 @@ class SimulatedParticipant:
             self._returning_type = None
             self._plan_place(state)
             if self._plan is None:  # nothing left to place it on: let go
-                self._push(HandleCommand(t_ns=0, at_ns=t_ns + self.lookahead_ns + 200 * MS, kind="trigger_up"))
+                let_go_ns = t_ns + self.lookahead_ns + 200 * MS
+                self._push(HandleCommand(t_ns=0, at_ns=let_go_ns, kind="trigger_up"))
         elif p.gate == "release" and plan is not None:
             assert isinstance(p.command, HandleCommand)
             release_ns = p.command.at_ns

@@ -180,6 +180,10 @@ class Population:
         names = sorted(p.stem for p in PROFILES_DIR.glob("*.yaml"))
         raise ProfileError(f"profile {name_or_path!r}: neither a bundled profile {names} nor a file")
 
+    def draw_for(self, seed: int) -> ParticipantParams:
+        """The person of participant seed ``seed`` (the same seed always gives the same person)."""
+        return self.draw(np.random.default_rng([seed, 0x5EED]))
+
     def draw(self, rng: np.random.Generator) -> ParticipantParams:
         """One person: every trait drawn from its distribution (in declaration order)."""
         return ParticipantParams(**{name: self.traits[name].draw(rng) for name in TRAITS})

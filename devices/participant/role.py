@@ -8,11 +8,19 @@ gaze, hand and finger actions as plans (``participant/gaze``, ``participant/tip`
 from __future__ import annotations
 
 import queue
+from typing import Any
 
 from devices.participant.model import Population, SimulatedParticipant, load_population
 from runtime import keys
+from runtime.bus import Publisher
 from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
 from runtime.role import RoleContext
+
+Publishers = dict[type, Publisher[Any]]
+
+
+def publish(pubs: Publishers, command: GazeSegment | TipSegment | HandleCommand) -> None:
+    pubs[type(command)].publish(command)
 
 
 def main(ctx: RoleContext) -> int:
@@ -20,18 +28,21 @@ def main(ctx: RoleContext) -> int:
     assert cfg is not None
     population: Population = load_population(cfg.profile)
     inbox: queue.SimpleQueue[GameState | GameEvent] = queue.SimpleQueue()
-    screen = ctx.config.screen
-    participant: SimulatedParticipant | None = None
-    trial = -1
+    participant = SimulatedParticipant(
+        population.draw_for(cfg.seed),
+        seed=cfg.seed,
+        screen_width_mm=ctx.config.screen.width_mm,
+        screen_height_mm=ctx.config.screen.height_mm,
+        eye_position_mm=cfg.eye_position_mm,
+    )
     with ctx.open_bus() as bus:
-        pubs = {
+        pubs: Publishers = {
             GazeSegment: bus.publisher(*keys.PARTICIPANT_GAZE, GazeSegment),
             TipSegment: bus.publisher(*keys.PARTICIPANT_TIP, TipSegment),
             HandleCommand: bus.publisher(*keys.PARTICIPANT_HANDLE, HandleCommand),
         }
         bus.subscribe(ctx.keys.data(*keys.GAME_STATE), GameState, inbox.put)
         bus.subscribe(ctx.keys.data(*keys.GAME_EVENTS), GameEvent, inbox.put)
-        params = population.draw_for(cfg.seed)
         bus.set_state("ready")
         while not ctx.stop.is_set():
             try:
@@ -39,17 +50,8 @@ def main(ctx: RoleContext) -> int:
             except queue.Empty:
                 continue
             if isinstance(msg, GameEvent):
-                if participant is not None:
-                    participant.on_event(msg)
-                continue
-            if msg.trial != trial and msg.running:
-                trial = msg.trial
-                participant = SimulatedParticipant(
-                    params, seed=cfg.seed * 1000 + trial, screen_width_mm=screen.width_mm,
-                    screen_height_mm=screen.height_mm,
-                )
-            if participant is None or not msg.running:
-                continue
-            for command in participant.update(msg, ctx.clock.now_ns()):
-                pubs[type(command)].publish(command)  # type: ignore[attr-defined]
+                participant.on_event(msg)
+            elif msg.running:
+                for command in participant.update(msg, ctx.clock.now_ns()):
+                    publish(pubs, command)
     return 0

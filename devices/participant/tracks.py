@@ -34,14 +34,10 @@ def min_jerk(s: float) -> float:
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
-def rest_gaze_mm(screen_width_mm: float, screen_height_mm: float) -> Vec2:
-    """Where the gaze is before any segment: the screen's centre."""
-    return (screen_width_mm / 2, screen_height_mm / 2)
-
-
-def rest_tip_mm(screen_width_mm: float, screen_height_mm: float) -> Vec3:
-    """Where the tip is before any segment: centred, low, 250 mm in front of the screen."""
-    return (screen_width_mm / 2, 0.8 * screen_height_mm, 250.0)
+#: Where the gaze is before any segment: the centre of the default 40-inch screen.
+GAZE_REST_MM: Vec2 = (442.8, 249.0)
+#: Where the tip is before any segment: low in front of the default screen, 250 mm away from it.
+TIP_REST_MM: Vec3 = (442.8, 400.0, 250.0)
 
 
 class _Track(Generic[S]):
@@ -94,7 +90,7 @@ class _Track(Generic[S]):
 class GazeTrack(_Track[GazeSegment]):
     """The true gaze point on the screen (mm) over time."""
 
-    def __init__(self, rest_mm: Vec2, keep_ns: int = DEFAULT_KEEP_NS) -> None:
+    def __init__(self, rest_mm: Vec2 = GAZE_REST_MM, keep_ns: int = DEFAULT_KEEP_NS) -> None:
         super().__init__(rest_mm, keep_ns)
 
     def at(self, t_ns: int) -> Vec2:
@@ -106,7 +102,7 @@ class GazeTrack(_Track[GazeSegment]):
 class TipTrack(_Track[TipSegment]):
     """The true robot tip (screen mm, z in front of the screen) over time."""
 
-    def __init__(self, rest_mm: Vec3, keep_ns: int = DEFAULT_KEEP_NS) -> None:
+    def __init__(self, rest_mm: Vec3 = TIP_REST_MM, keep_ns: int = DEFAULT_KEEP_NS) -> None:
         super().__init__(rest_mm, keep_ns)
 
     def at(self, t_ns: int) -> Vec3:

@@ -40,7 +40,7 @@ gaze:
   after_place_mean_s: {mean: 0.45, sd: 0.08, min: 0.25, max: 0.7}
   after_place_sd_s: 0.12
   # Planning the whole work cycle (paper, Discussion; Ballard et al. 1995).
-  p_planning: {mean: 0.33, sd: 0.06, min: 0.15, max: 0.5}
+  p_planning: {mean: 0.28, sd: 0.06, min: 0.12, max: 0.45}
   p_early_target: 0.5
   competitor_min: 1
   competitor_max: 3

@@ -70,8 +70,14 @@ def _fixate(tr: _Trial, p: Participant, target: tuple[float, float], dur_s: floa
         tr.gaze.append((tr.t_ns, float(xy[0]), float(xy[1]), True))
 
 
-def _look(tr: _Trial, p: Participant, targets: list[tuple[float, float]], weights: list[float],
-          final: tuple[float, float], duration_s: float) -> None:
+def _look(
+    tr: _Trial,
+    p: Participant,
+    targets: list[tuple[float, float]],
+    weights: list[float],
+    final: tuple[float, float],
+    duration_s: float,
+) -> None:
     """Fixations on weighted targets for ``duration_s``, the last ``lead_s`` mostly on ``final``."""
     end_ns = tr.t_ns + int(duration_s * NS)
     lead_ns = int(max(0.15, tr.rng.normal(p.lead_s, 0.15)) * NS)
@@ -84,8 +90,11 @@ def _look(tr: _Trial, p: Participant, targets: list[tuple[float, float]], weight
 
 
 def _open_cells(tr: _Trial, block_type: int | None = None) -> list[int]:
-    return [i for i, c in enumerate(tr.complete)
-            if not c and (block_type is None or tr.cell_types[i] == block_type)]
+    return [
+        i
+        for i, c in enumerate(tr.complete)
+        if not c and (block_type is None or tr.cell_types[i] == block_type)
+    ]
 
 
 def _episode(tr: _Trial, p: Participant, trial: int, mismatch_rate: float) -> None:
@@ -98,8 +107,16 @@ def _episode(tr: _Trial, p: Participant, trial: int, mismatch_rate: float) -> No
     weights = [3.0, 2.0, *[1.0] * len(stock_xy), *[0.5] * len(others)]
     _look(tr, p, targets, weights, STOCK[typ], float(np.clip(tr.rng.normal(3.6, 1.3), 1.2, 8)))
     while True:
-        tr.events.append(GameEvent(t_ns=tr.t_ns, trial=trial, kind="pick", object_id=f"stock/{typ}",
-                                   block_type=typ, orientation=0))
+        tr.events.append(
+            GameEvent(
+                t_ns=tr.t_ns,
+                trial=trial,
+                kind="pick",
+                object_id=f"stock/{typ}",
+                block_type=typ,
+                orientation=0,
+            )
+        )
         tr.held.append((tr.t_ns, typ))
         competitors = [CELLS[i] for i in _open_cells(tr, typ)]
         targets = [CELLS[target_cell], *competitors, *[CELLS[int(i)] for i in tr.rng.choice(24, 2)]]
@@ -113,8 +130,16 @@ def _episode(tr: _Trial, p: Participant, trial: int, mismatch_rate: float) -> No
             continue
         _look(tr, p, targets, weights, CELLS[target_cell], float(np.clip(tr.rng.normal(4.6, 1.3), 1.5, 9)))
         break
-    tr.events.append(GameEvent(t_ns=tr.t_ns, trial=trial, kind="place", object_id=f"cell/{target_cell}",
-                               block_type=typ, orientation=0))
+    tr.events.append(
+        GameEvent(
+            t_ns=tr.t_ns,
+            trial=trial,
+            kind="place",
+            object_id=f"cell/{target_cell}",
+            block_type=typ,
+            orientation=0,
+        )
+    )
     tr.held.append((tr.t_ns, None))
     tr.complete[target_cell] = True
     tr.completions.append((tr.t_ns, target_cell))
@@ -145,40 +170,93 @@ def _state_at(tr: _Trial, t_ns: int, trial: int, initial_complete: list[bool]) -
     for t, h in tr.held:
         if t <= t_ns:
             held = h
-    objects = [GameObject(id=f"stock/{k}", kind="stock", block_type=k, orientation=0, x_mm=x, y_mm=y,
-                          size_mm=CELL_MM, present=left[k] > 0 and held != k)
-               for k, (x, y) in enumerate(STOCK)]
-    objects += [GameObject(id=f"cell/{i}", kind="cell", block_type=tr.cell_types[i], orientation=0,
-                           x_mm=x, y_mm=y, size_mm=CELL_MM, complete=complete[i])
-                for i, (x, y) in enumerate(CELLS)]
-    return GameState(t_ns=t_ns, trial=trial, running=True, objects=objects,
-                     held=None if held is None else HeldPiece(block_type=held, orientation=0, from_id=f"stock/{held}"),
-                     gripper="open", gripper_progress=0.0, tip_x_mm=None, tip_y_mm=None,
-                     placed=sum(complete) - sum(initial_complete), to_place=24 - sum(initial_complete))
+    objects = [
+        GameObject(
+            id=f"stock/{k}",
+            kind="stock",
+            block_type=k,
+            orientation=0,
+            x_mm=x,
+            y_mm=y,
+            size_mm=CELL_MM,
+            present=left[k] > 0 and held != k,
+        )
+        for k, (x, y) in enumerate(STOCK)
+    ]
+    objects += [
+        GameObject(
+            id=f"cell/{i}",
+            kind="cell",
+            block_type=tr.cell_types[i],
+            orientation=0,
+            x_mm=x,
+            y_mm=y,
+            size_mm=CELL_MM,
+            complete=complete[i],
+        )
+        for i, (x, y) in enumerate(CELLS)
+    ]
+    return GameState(
+        t_ns=t_ns,
+        trial=trial,
+        running=True,
+        objects=objects,
+        held=None if held is None else HeldPiece(block_type=held, orientation=0, from_id=f"stock/{held}"),
+        gripper="open",
+        gripper_progress=0.0,
+        tip_x_mm=None,
+        tip_y_mm=None,
+        placed=sum(complete) - sum(initial_complete),
+        to_place=24 - sum(initial_complete),
+    )
 
 
-def write_trial(path: Path, p: Participant, trial: int, seed: int, n_places: int = 19,
-                practice: bool = False, mismatch_rate: float = 0.03) -> None:
+def write_trial(
+    path: Path,
+    p: Participant,
+    trial: int,
+    seed: int,
+    n_places: int = 19,
+    practice: bool = False,
+    mismatch_rate: float = 0.03,
+) -> None:
     """One trial as an MCAP recording."""
     rng = np.random.default_rng(seed)
     cell_types = [int(t) for t in rng.permutation(np.repeat(np.arange(4), 6))]
     complete = [False] * 24
     for i in rng.choice(24, 5, replace=False):
         complete[int(i)] = True
-    tr = _Trial(rng, cell_types, list(complete),
-                [sum(1 for i in range(24) if cell_types[i] == k and not complete[i]) for k in range(4)])
+    tr = _Trial(
+        rng,
+        cell_types,
+        list(complete),
+        [sum(1 for i in range(24) if cell_types[i] == k and not complete[i]) for k in range(4)],
+    )
     tr.events.append(GameEvent(t_ns=tr.t_ns, trial=trial, kind="trial_start"))
     for _ in range(min(n_places, 19)):
         _episode(tr, p, trial, mismatch_rate)
     tr.events.append(GameEvent(t_ns=tr.t_ns, trial=trial, kind="trial_complete"))
     _blink(tr.gaze, rng, p)
     keys = SessionKeys(f"s{p.name}")
-    meta = {"participant": p.name, "session": keys.session, "trial": str(trial), "trial_name": f"t{trial}",
-            "practice": "true" if practice else "false", "source": "batch"}
+    meta = {
+        "participant": p.name,
+        "session": keys.session,
+        "trial": str(trial),
+        "trial_name": f"t{trial}",
+        "practice": "true" if practice else "false",
+        "source": "batch",
+    }
     msgs: list[tuple[int, str, object]] = []
     for seq, (t, x, y, ok) in enumerate(tr.gaze):
-        msgs.append((t, keys.data(*FUSION_GAZE), ScreenGaze(
-            t_ns=t, seq=seq, x_mm=x if ok else None, y_mm=y if ok else None, valid=ok, on_screen=ok)))
+        msgs.append(
+            (
+                t,
+                keys.data(*FUSION_GAZE),
+                ScreenGaze(
+                    t_ns=t, seq=seq, x_mm=x if ok else None, y_mm=y if ok else None, valid=ok, on_screen=ok
+                ),
+            )
+        )
     for seq, t in enumerate(range(NS - STATE_PERIOD_NS, tr.t_ns + STATE_PERIOD_NS, STATE_PERIOD_NS)):
         msgs.append((t, keys.data(*GAME_STATE), _replace_seq(_state_at(tr, t, trial, complete), seq)))
     for seq, ev in enumerate(tr.events):
@@ -195,8 +273,9 @@ def _replace_seq(msg, seq):  # type: ignore[no-untyped-def]
     return msgspec.structs.replace(msg, seq=seq)
 
 
-def write_study(root: Path, participants: int, trials: int, seed: int = 0, n_places: int = 19,
-                practice: bool = True) -> list[Path]:
+def write_study(
+    root: Path, participants: int, trials: int, seed: int = 0, n_places: int = 19, practice: bool = True
+) -> list[Path]:
     """``participants`` x ``trials`` recordings (plus one practice trial each) under ``root``."""
     rng = np.random.default_rng(seed)
     paths: list[Path] = []
@@ -204,6 +283,8 @@ def write_study(root: Path, participants: int, trials: int, seed: int = 0, n_pla
         p = make_participant(rng, i)
         for k in range(trials + int(practice)):
             path = root / p.name / f"trial{k}.mcap"
-            write_trial(path, p, k, seed=int(rng.integers(1 << 31)), n_places=n_places, practice=practice and k == 0)
+            write_trial(
+                path, p, k, seed=int(rng.integers(1 << 31)), n_places=n_places, practice=practice and k == 0
+            )
             paths.append(path)
     return paths

@@ -1,0 +1,162 @@
+"""``blockcopy train`` and ``blockcopy evaluate``: plain functions the coordinator's argparse calls.
+
+Both return an exit status: 0 on success, 2 when the input cannot be used (the error is logged).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from predictor.dataset import ACTIONS, Dataset
+from predictor.episodes import load_dataset
+from predictor.errors import EvaluationError, PredictorError
+from predictor.evaluate import EvalConfig, compare_gap_fills, evaluate, evaluate_saved
+from predictor.models import LEARNED, MODELS, FeatureParams, make_model
+from predictor.persist import library_versions, load_models, save_models
+from predictor.plots import paper_points, plot_accuracy, plot_profiles
+from predictor.protocols import PROTOCOLS
+from predictor.rows import build_rows
+from predictor.series import GAP_FILLS
+from runtime.recording import RecordingError
+
+log = logging.getLogger(__name__)
+REPORT = "report.json"
+
+
+def train_main(
+    recordings: list[Path],
+    out: Path,
+    *,
+    models: Sequence[str] = LEARNED,
+    sigma_mm: float = 60.0,
+    window_s: float = 4.0,
+    rate_hz: float = 75.0,
+    gap_fill: str = "hold",
+    seed: int = 0,
+) -> int:
+    """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``."""
+    try:
+        params = FeatureParams(sigma_mm, window_s, rate_hz, gap_fill)
+        unknown = [m for m in models if m not in LEARNED]
+        if unknown:
+            raise EvaluationError(f"cannot train {unknown}: trainable models are {list(LEARNED)}")
+        dataset = load_dataset(recordings, rate_hz)
+        fitted: dict[str, dict[str, Any]] = {}
+        for action in ACTIONS:
+            rows = build_rows(dataset, action, params.window, 0)
+            fitted[action] = {m: make_model(m, action, params, seed).fit(rows.X(0), rows.y) for m in models}
+        manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
+    except (PredictorError, RecordingError, ValueError) as err:
+        log.error("train: %s", err)
+        return 2
+    log.info("train: saved %s", manifest)
+    return 0
+
+
+def _training_summary(dataset: Dataset, recordings: Sequence[Path]) -> dict[str, Any]:
+    return {"recordings": [str(p) for p in recordings], **dataset.summary()}
+
+
+def evaluate_main(
+    recordings: list[Path],
+    out: Path,
+    protocol: str = "both",
+    model: Path | None = None,
+    *,
+    max_prior_s: float = 4.0,
+    compare_gaps: bool = True,
+    sigma_mm: float = 60.0,
+    window_s: float = 4.0,
+    rate_hz: float = 75.0,
+    gap_fill: str = "hold",
+    seed: int = 0,
+) -> int:
+    """Evaluate on ``recordings`` and write ``out``/report.json and plots.
+
+    ``protocol``: ``kfold5``, ``participant`` or ``both`` (cross-validation); ignored with ``model``
+    (a directory written by :func:`train_main`), whose report's only protocol is ``model``.
+    """
+    out = Path(out)
+    try:
+        t0 = time.perf_counter()
+        report = _run(
+            recordings,
+            protocol,
+            model,
+            max_prior_s,
+            compare_gaps,
+            FeatureParams(sigma_mm, window_s, rate_hz, gap_fill),
+            seed,
+            out,
+        )
+        report["timing_s"]["total"] = round(time.perf_counter() - t0, 3)
+    except (PredictorError, RecordingError, ValueError) as err:
+        log.error("evaluate: %s", err)
+        return 2
+    (out / REPORT).write_text(json.dumps(report, indent=1))
+    log.info("evaluate: wrote %s in %.1f s", out / REPORT, report["timing_s"]["total"])
+    return 0
+
+
+def _protocols(protocol: str) -> tuple[str, ...]:
+    if protocol == "both":
+        return PROTOCOLS
+    if protocol in PROTOCOLS:
+        return (protocol,)
+    raise EvaluationError(f"protocol {protocol!r}, expected one of {[*PROTOCOLS, 'both']}")
+
+
+def _run(
+    recordings: list[Path],
+    protocol: str,
+    model: Path | None,
+    max_prior_s: float,
+    compare_gaps: bool,
+    params: FeatureParams,
+    seed: int,
+    out: Path,
+) -> dict[str, Any]:
+    manifest: dict[str, Any] | None = None
+    saved: dict[str, dict[str, Any]] = {}
+    if model is not None:
+        saved, params, manifest = load_models(Path(model))
+    else:
+        protocols = _protocols(protocol)
+    t0 = time.perf_counter()
+    dataset = load_dataset(recordings, params.rate_hz)
+    load_s = time.perf_counter() - t0
+    config = EvalConfig(params, max_prior_s, MODELS, seed=seed)
+    report: dict[str, Any] = {
+        "dataset": dataset.summary(),
+        "features": params.as_kwargs(),
+        "versions": library_versions(),
+        "timing_s": {"load": round(load_s, 3)},
+    }
+    if model is not None:
+        block, examples = evaluate_saved(dataset, saved, config)
+        report["protocols"] = {"model": block}
+        report["model"] = {"path": str(model), "training": (manifest or {}).get("training")}
+    else:
+        block, examples = evaluate(dataset, protocols, config)
+        report["protocols"] = block
+        if compare_gaps:
+            t1 = time.perf_counter()
+            report["gap_fill_comparison"] = compare_gap_fills(dataset, config, GAP_FILLS)
+            report["timing_s"]["gap_fill_comparison"] = round(time.perf_counter() - t1, 3)
+    report["timing_s"]["evaluate"] = round(time.perf_counter() - t0 - load_s, 3)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_accuracy(report, out, paper_points())
+    plot_profiles(examples, _labels(dataset), params.rate_hz, out)
+    return report
+
+
+def _labels(dataset: Dataset) -> dict[str, dict[int, tuple[list[str], int]]]:
+    return {a: {i: (list(e.candidates), e.label) for i, e in enumerate(dataset.of(a))} for a in ACTIONS}
+
+
+__all__ = ["evaluate_main", "train_main"]

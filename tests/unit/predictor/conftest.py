@@ -1,0 +1,17 @@
+"""A small synthetic study shared by the predictor's tests (written once per session)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from predictor_synthetic import write_study
+
+
+@pytest.fixture(scope="session")
+def study(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """3 participants x 2 trials (+ 1 practice each), 8 places per trial."""
+    root = tmp_path_factory.mktemp("study")
+    write_study(root, participants=3, trials=2, seed=1, n_places=8)
+    return root

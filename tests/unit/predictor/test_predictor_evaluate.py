@@ -1,0 +1,78 @@
+"""The evaluation end to end on synthetic recordings: protocols, subsets, the report's shape."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from predictor.cli import evaluate_main, train_main
+from predictor.episodes import load_dataset
+from predictor.errors import EvaluationError
+from predictor.protocols import splits
+
+MODELS = {"svm", "nearest", "dwell", "boost"}
+
+
+def _check_block(block: dict, n_shifts: int) -> None:  # type: ignore[type-arg]
+    assert len(block["t_prior_s"]) == n_shifts
+    assert block["t_prior_s"][1] == pytest.approx(1 / 75, abs=1e-6)
+    assert set(block["accuracy"]) == MODELS
+    assert all(len(v) == n_shifts and all(0 <= a <= 1 for a in v) for v in block["accuracy"].values())
+    assert 0 < block["chance"] <= 1 and isinstance(block["n_episodes"], int) and block["n_episodes"] > 0
+    assert 0 <= block["per_object_accuracy"] <= 1
+    assert set(block["low_chance"]) >= {"n_episodes", "chance", "accuracy"}
+
+
+def test_report_shape_and_plots(study: Path, tmp_path: Path) -> None:
+    assert evaluate_main([study], tmp_path, "both", None, max_prior_s=0.2, compare_gaps=True) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert set(report["protocols"]) == {"kfold5", "participant"}
+    for by_action in report["protocols"].values():
+        assert set(by_action) == {"pick", "place"}
+        for block in by_action.values():
+            _check_block(block, 16)
+    # gaze clustered on the target before the action: the learned model beats chance clearly
+    place = report["protocols"]["kfold5"]["place"]
+    assert place["accuracy"]["svm"][0] > place["chance"] + 0.3
+    assert set(report["gap_fill_comparison"]) == {"zero", "hold", "interpolate"}
+    assert {p.name for p in tmp_path.glob("*.png")} == {"accuracy_kfold5.png", "accuracy_participant.png",
+                                                        "profiles.png"}
+
+
+def test_saved_model_protocol(study: Path, tmp_path: Path) -> None:
+    assert train_main([study], tmp_path / "model") == 0
+    assert evaluate_main([study], tmp_path / "out", "both", tmp_path / "model", max_prior_s=0.1) == 0
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert list(report["protocols"]) == ["model"]
+    for block in report["protocols"]["model"].values():
+        _check_block(block, 8)
+
+
+def test_participant_protocol_never_shares_a_participant(study: Path) -> None:
+    ds = load_dataset([study])
+    parts = [ds.participant(e) for e in ds.of("place")]
+    folds = list(splits("participant", parts))
+    assert len(folds) == 3
+    for train, test in folds:
+        assert not {parts[i] for i in train} & {parts[i] for i in test}
+    covered = np.sort(np.concatenate([t for _, t in folds]))
+    np.testing.assert_array_equal(covered, np.arange(len(parts)))
+    with pytest.raises(EvaluationError, match="unknown protocol"):
+        list(splits("loo", parts))
+
+
+def test_low_chance_subsets(study: Path) -> None:
+    ds = load_dataset([study])
+    for e in ds.of("pick"):
+        assert e.low_chance == (len(e.candidates) == 4 and all(e.context.partners))  # type: ignore[union-attr]
+    for e in ds.of("place"):
+        assert e.low_chance == (4 <= e.n_valid <= 6)
+    assert any(e.low_chance for e in ds.of("place")) and any(e.low_chance for e in ds.of("pick"))
+
+
+def test_bad_input_is_an_exit_status(tmp_path: Path) -> None:
+    assert evaluate_main([tmp_path / "missing"], tmp_path / "out", "both", None) == 2
+    assert evaluate_main([tmp_path], tmp_path / "out", "leave-one-out", None) == 2

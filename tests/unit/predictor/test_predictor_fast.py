@@ -1,0 +1,67 @@
+"""The fast path equals scikit-learn's predict_proba; the online scorer equals the offline rows."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from predictor.candidates import BlockCopyRules
+from predictor.episodes import load_dataset
+from predictor.fast import FastPipeline
+from predictor.models import FeatureParams, make_model
+from predictor.online import OnlineScorer
+from predictor.rows import build_rows
+from predictor.scoring import EpisodeGrid
+
+
+@pytest.fixture(scope="module")
+def fitted(study: Path):  # type: ignore[no-untyped-def]
+    ds = load_dataset([study])
+    out = {}
+    for action in ("pick", "place"):
+        rows = build_rows(ds, action, 300, 30)
+        out[action] = (rows, make_model("svm", action, FeatureParams()).fit(rows.X(0), rows.y))
+    return ds, out
+
+
+@pytest.mark.parametrize("action", ["pick", "place"])
+def test_fast_path_equals_sklearn(fitted, action: str) -> None:  # type: ignore[no-untyped-def]
+    _, models = fitted
+    rows, pipe = models[action]
+    X = np.vstack([rows.X(s)[:200] for s in (0, 7, 30)])
+    expected = pipe.predict_proba(X)[:, 1]
+    np.testing.assert_allclose(FastPipeline.from_pipeline(pipe).proba(X), expected, atol=2e-5)
+    np.testing.assert_allclose(FastPipeline.from_pipeline(pipe, np.float64).proba(X), expected, atol=1e-9)
+
+
+def test_online_scorer_is_the_offline_model(fitted) -> None:  # type: ignore[no-untyped-def]
+    ds, models = fitted
+    rows, pipe = models["place"]
+    episode = rows.episodes[3]
+    trial = ds.trials[episode.trial]
+    end = episode.action_index
+    windows = {oid: trial.distances_mm[max(end - 299, 0) : end + 1, col] for oid, col in trial.columns.items()}
+    windows = {k: np.r_[np.full(300 - len(v), np.nan), v] for k, v in windows.items()}
+    scorer = OnlineScorer.from_models({"place": {"svm": pipe}}, FeatureParams(), "place")
+    probs = scorer.probabilities(episode.context, windows)
+    offline = pipe.predict_proba(rows.X(0, rows.rows_of(np.array([3]))))[:, 1]
+    np.testing.assert_allclose(list(probs.values()), offline, atol=2e-5)
+    t0 = time.perf_counter()
+    for _ in range(20):
+        scorer.probabilities(episode.context, windows)
+    assert (time.perf_counter() - t0) / 20 < 2e-3
+    # the context comes from a game state through the same rules as offline
+    assert BlockCopyRules().place_is_low_chance(episode.context) == episode.low_chance
+
+
+def test_episode_argmax_breaks_ties_without_bias() -> None:
+    episode = np.repeat(np.arange(400), 4)
+    y = np.tile([0, 0, 0, 1], 400)
+    grid = EpisodeGrid.of(episode, y, seed=3)
+    assert grid.correct(np.arange(1600.0) % 4).all()
+    tied = grid.correct(np.zeros(1600)).mean()
+    assert 0.15 < tied < 0.35  # a tie is a random choice, not always the first candidate
+    assert grid.correct(np.where(y == 1, -np.inf, 0.0)).mean() < 0.01
