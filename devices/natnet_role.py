@@ -255,9 +255,11 @@ def _free_udp_port(host: str) -> int:
 
 def _send_frames(ctx: RoleContext, server: NatNetServer, body: TrackedBody, sample: SampleFn,
                  device_offset_ns: int, rate_hz: float, done: threading.Event) -> None:
+    # Only ``done`` ends this thread: checking ``ctx.stop`` here would mark the role's main loop
+    # alive (the launcher's hang detection) even if it had stopped.
     ticker = Ticker(ctx.clock, rate_hz)
     number = 0
-    while not (done.is_set() or ctx.stop.is_set()):
+    while not done.is_set():
         t = ticker.wait()
         transmit = ctx.clock.now_ns() + device_offset_ns
         server.send_frame(simulated_frame(number, body, sample(t), t + device_offset_ns, transmit))

@@ -16,13 +16,14 @@ from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
 from predictor.evaluate import EvalConfig, compare_gap_fills, evaluate, evaluate_saved
-from predictor.models import LEARNED, MODELS, FeatureParams, make_model
+from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles
 from predictor.protocols import PROTOCOLS
 from predictor.rows import build_rows
 from predictor.series import GAP_FILLS
 from runtime.recording import RecordingError
+
 
 log = logging.getLogger(__name__)
 REPORT = "report.json"
@@ -47,9 +48,12 @@ def train_main(
             raise EvaluationError(f"cannot train {unknown}: trainable models are {list(LEARNED)}")
         dataset = load_dataset(recordings, rate_hz)
         fitted: dict[str, dict[str, Any]] = {}
-        for action in ACTIONS:
-            rows = build_rows(dataset, action, params.window, 0)
-            fitted[action] = {m: make_model(m, action, params, seed).fit(rows.X(0), rows.y) for m in models}
+        with single_openmp():
+            for action in ACTIONS:
+                rows = build_rows(dataset, action, params.window, 0)
+                fitted[action] = {
+                    m: make_model(m, action, params, seed).fit(rows.X(0), rows.y) for m in models
+                }
         manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
     except (PredictorError, RecordingError, ValueError) as err:
         log.error("train: %s", err)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.errors import EvaluationError
 from predictor.fast import FastPipeline
-from predictor.models import LEARNED, MODELS, FeatureParams, make_model
+from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.protocols import splits
 from predictor.rows import RowSet, build_rows
 from predictor.scoring import EpisodeGrid, row_scores
@@ -69,7 +69,10 @@ def fit_models(
 ) -> dict[str, Any]:
     """Every configured model fitted on the t_prior = 0 windows of ``train_rows``."""
     X, y = rows.X(0, train_rows), rows.y[train_rows]
-    return {name: make_model(name, action, config.features, config.seed).fit(X, y) for name in config.models}
+    with single_openmp():
+        return {
+            name: make_model(name, action, config.features, config.seed).fit(X, y) for name in config.models
+        }
 
 
 def score_sweep(
@@ -100,7 +103,8 @@ def score_sweep(
         shifts = range(first, min(first + batch, n_shifts))
         X = np.vstack([rows.X(s, test_rows) for s in shifts])
         for name, model in models.items():
-            s_all = row_scores(model, X, fast.get(name))
+            with single_openmp():
+                s_all = row_scores(model, X, fast.get(name))
             for k, shift in enumerate(shifts):
                 correct[name][shift] = grid.correct(s_all[k * n : (k + 1) * n])
                 if name == profiled and examples is not None:

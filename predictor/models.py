@@ -24,6 +24,7 @@ from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.pipeline import Pipeline
 from sklearn.svm import SVC
+from threadpoolctl import threadpool_limits
 
 from predictor.dataset import Action
 from predictor.errors import EvaluationError
@@ -95,6 +96,14 @@ class Dwell(_Baseline):
 
     def decision_function(self, X: Any) -> FloatArray:
         return vap(self.own(X), self.sigma_mm).sum(axis=1)
+
+
+def single_openmp() -> threadpool_limits:
+    """Histogram gradient boosting parallelises with OpenMP; on the small arrays of one fold or one
+    batch of windows, on a shared 2-core machine, its threads cost up to ~100x more than they
+    bring. Entered at each call (not once) because it limits only the runtimes loaded by then.
+    BLAS keeps its threads: the SVM's matrix products use them well."""
+    return threadpool_limits(limits=1, user_api="openmp")
 
 
 def make_model(name: str, action: Action, params: FeatureParams, random_state: int = 0) -> Any:

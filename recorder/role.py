@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from recorder.recover import RecoveryError, is_finished, recover_in_place
 from runtime.bus import Bus
 from runtime.keys import STREAM_TYPES
 from runtime.messages import MAX_PAYLOAD_BYTES, MESSAGE_TYPES, MessageError, SessionControl, decode
@@ -23,7 +24,27 @@ log = logging.getLogger(__name__)
 
 
 def trial_file(session_dir: Path, index: int, name: str) -> Path:
-    return session_dir / f"{index:02d}-{name}.mcap"
+    """``NN-name.mcap``; if that exists (a restarted recorder), the next ``NN-name.segK.mcap``:
+    a restarted recorder never touches an earlier file."""
+    path = session_dir / f"{index:02d}-{name}.mcap"
+    k = 1
+    while path.exists() or path.with_name(path.name + ".partial").exists():
+        path = session_dir / f"{index:02d}-{name}.seg{k}.mcap"
+        k += 1
+    return path
+
+
+def recover_unfinished(session_dir: Path) -> list[Path]:
+    """Recover every recording in ``session_dir`` that a crash left unfinished."""
+    recovered = []
+    for path in sorted(session_dir.glob("*.mcap")):
+        if not is_finished(path):
+            log.warning("%s was left unfinished by a crash: recovering it", path)
+            try:
+                recovered.append(recover_in_place(path).output)
+            except RecoveryError as err:
+                log.error("cannot recover %s: %s", path, err)
+    return recovered
 
 
 @dataclass
@@ -112,6 +133,7 @@ def main(ctx: RoleContext) -> int:
     recorder = Recorder(ctx)
     meter = RateMeter(ctx.info.time_scale)
     ctx.session_dir.mkdir(parents=True, exist_ok=True)
+    recover_unfinished(ctx.session_dir)
     with ctx.open_bus() as bus:
         clock = ctx.clock
         bus.subscribe_raw(ctx.keys.all_data, lambda k, p: inbox.put((k, p, clock.now_ns())))

@@ -102,8 +102,15 @@ class Publisher(Generic[M]):
 class Bus:
     """A role's zenoh session; use as a context manager."""
 
-    def __init__(self, settings: BusSettings, role: str, clock: SessionClock):
+    def __init__(
+        self,
+        settings: BusSettings,
+        role: str,
+        clock: SessionClock,
+        loop_age_s: Callable[[], float] | None = None,
+    ):
         self.settings, self.role, self.clock = settings, role, clock
+        self._loop_age_s = loop_age_s
         self.keys = SessionKeys(settings.session_id)
         self.counters: dict[str, int] = defaultdict(int)
         self.rates_hz: dict[str, float] = {}
@@ -181,6 +188,7 @@ class Bus:
             counters=counters,
             rates_hz=dict(self.rates_hz),
             detail=self.detail,
+            loop_age_ms=int(1000 * self._loop_age_s()) if self._loop_age_s is not None else 0,
         )
         self._status_seq += 1
         with contextlib.suppress(zenoh.ZError):

@@ -38,13 +38,34 @@ def cmd_config_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def lazy(module: str, function: str) -> Callable[[argparse.Namespace], int]:
-    """A subcommand whose implementation is imported only when it runs (keeps start-up fast)."""
+def lazy(module: str, function: str, **arg_names: str) -> Callable[[argparse.Namespace], int]:
+    """A subcommand whose implementation is imported only when it runs (keeps start-up fast).
+
+    ``arg_names`` maps the function's keyword arguments to the parsed arguments' names.
+    """
 
     def call(args: argparse.Namespace) -> int:
-        return int(getattr(importlib.import_module(module), function)(args))
+        implementation = getattr(importlib.import_module(module), function)
+        return int(implementation(**{kw: getattr(args, name) for kw, name in arg_names.items()}))
 
     return call
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from recorder.recover import RecoveryError, recover
+
+    status = 0
+    for path in args.files:
+        out = args.out or path.with_name(path.stem + ".recovered.mcap")
+        try:
+            result = recover(path, out)
+        except (RecoveryError, OSError) as err:
+            print(f"blockcopy: {err}", file=sys.stderr)
+            status = 1
+            continue
+        state = "was complete" if result.complete else "was unfinished"
+        print(f"{path} ({state}): {result.messages} messages → {out}")
+    return status
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,6 +87,118 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--set", action="append", metavar="KEY=VALUE")
     check.set_defaults(func=cmd_config_check)
 
+    recover = sub.add_parser("recover", help="turn a crashed recording into a valid MCAP file")
+    recover.add_argument("files", type=Path, nargs="+")
+    recover.add_argument("--out", type=Path, help="output file (one input only)")
+    recover.set_defaults(func=cmd_recover)
+
+    sim = sub.add_parser("simulate", help="a whole simulated study in one process, as fast as it goes")
+    sim.add_argument("--participants", type=int, default=16)
+    sim.add_argument("--trials", type=int, default=3)
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--out", type=Path, required=True)
+    sim.add_argument("--config", type=Path, help="session config for screen, game and device settings")
+    sim.add_argument("--practice", action="store_true", help="also simulate a practice trial each")
+    sim.add_argument("--workers", type=int, help="processes (default: one per core)")
+    sim.set_defaults(
+        func=lazy(
+            "runtime.simulate",
+            "simulate_main",
+            participants="participants",
+            trials="trials",
+            seed="seed",
+            out="out",
+            config="config",
+            practice="practice",
+            workers="workers",
+        )
+    )
+
+    stats = sub.add_parser("stats", help="behaviour statistics of recordings")
+    stats.add_argument("recordings", type=Path, nargs="+", help="MCAP files or directories")
+    stats.add_argument("--json", type=Path, dest="json_out")
+    stats.add_argument("--plots", type=Path)
+    stats.add_argument("--include-practice", action="store_true")
+    stats.set_defaults(
+        func=lazy(
+            "predictor.stats",
+            "stats_main",
+            recordings="recordings",
+            json_out="json_out",
+            plots="plots",
+            include_practice="include_practice",
+        )
+    )
+
+    train = sub.add_parser("train", help="train the intent models on recordings")
+    train.add_argument("recordings", type=Path, nargs="+")
+    train.add_argument("--out", type=Path, required=True, help="model directory")
+    train.set_defaults(func=lazy("predictor.cli", "train_main", recordings="recordings", out="out"))
+
+    evaluate = sub.add_parser("evaluate", help="evaluate the intent models on recordings")
+    evaluate.add_argument("recordings", type=Path, nargs="+")
+    evaluate.add_argument("--out", type=Path, required=True)
+    evaluate.add_argument("--protocol", choices=["kfold5", "participant", "both"], default="both")
+    evaluate.add_argument("--model", type=Path, help="score this saved model (no cross-validation)")
+    evaluate.set_defaults(
+        func=lazy(
+            "predictor.cli",
+            "evaluate_main",
+            recordings="recordings",
+            out="out",
+            protocol="protocol",
+            model="model",
+        )
+    )
+
+    importer = sub.add_parser("import", help="import a public dataset as recordings")
+    importer_sub = importer.add_subparsers(dest="dataset", required=True)
+    gaipat = importer_sub.add_parser("gaipat", help="the GAIPAT assembly dataset")
+    gaipat.add_argument("dataset_dir", type=Path)
+    gaipat.add_argument("--out", type=Path, required=True)
+    gaipat.add_argument("--participants", nargs="+")
+    gaipat.set_defaults(
+        func=lazy(
+            "devices.gaipat",
+            "import_gaipat_main",
+            dataset="dataset_dir",
+            out="out",
+            participants="participants",
+        )
+    )
+
+    replay = sub.add_parser("replay", help="republish a recorded trial onto zenoh")
+    replay.add_argument("file", type=Path)
+    replay.add_argument("--speed", type=float, default=1.0)
+    replay.add_argument("--out", type=Path, help="record the replay under this directory")
+    replay.set_defaults(func=lazy("devices.replay", "replay_main", file="file", speed="speed", out="out"))
+
+    calibrate = sub.add_parser("calibrate", help="tip and screen calibration from a recording")
+    calibrate_sub = calibrate.add_subparsers(dest="what", required=True)
+    tip = calibrate_sub.add_parser("tip", help="pivot calibration: the tip offset in the body frame")
+    tip.add_argument("recording", type=Path)
+    tip.add_argument("--out", type=Path, required=True, help="YAML fragment to write")
+    tip.set_defaults(func=lazy("devices.calibration", "calibrate_tip_main", recording="recording", out="out"))
+    screen = calibrate_sub.add_parser("screen", help="the screen plane from the tip touching its corners")
+    screen.add_argument("recording", type=Path)
+    screen.add_argument("--out", type=Path, required=True, help="YAML fragment to write")
+    screen.add_argument("--tip", type=float, nargs=3, metavar=("X", "Y", "Z"), help="tip offset (m)")
+    screen.add_argument("--corners", type=int, choices=[3, 4], default=4)
+    screen.set_defaults(
+        func=lazy(
+            "devices.calibration",
+            "calibrate_screen_main",
+            recording="recording",
+            out="out",
+            tip_m="tip",
+            corners="corners",
+        )
+    )
+
+    report = sub.add_parser("report", help="a session report of the live predictions in a recording")
+    report.add_argument("recording", type=Path)
+    report.add_argument("--out", type=Path, required=True)
+    report.set_defaults(func=lazy("predictor.report", "report_main", recording="recording", out="out"))
     return parser
 
 

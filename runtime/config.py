@@ -71,6 +71,9 @@ class SessionSection:
     )
     trials: list[TrialConfig] = field(default_factory=default_trials, metadata=doc("trials in order"))
     startup_timeout_s: float = field(default=30.0, metadata=doc("real seconds to wait for every role", gt=0))
+    hang_timeout_s: float = field(
+        default=1.0, metadata=doc("real seconds without a heartbeat before a role counts as hung", gt=0)
+    )
     trial_timeout_s: float = field(
         default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0)
     )
@@ -143,7 +146,14 @@ class NatNetSection:
     mode: Literal["unicast", "multicast"] = field(default="unicast", metadata=doc("NatNet connection"))
     server: str = field(default="127.0.0.1", metadata=doc("Motive's address"))
     command_port: int = field(default=1510, metadata=doc("server command port", ge=1, le=65535))
-    data_port: int = field(default=1511, metadata=doc("local data port (0: any free port)", ge=0, le=65535))
+    data_port: int = field(
+        default=1511,
+        metadata=doc(
+            "unicast: local data port (0: any free port); multicast: group port (0: as announced)",
+            ge=0,
+            le=65535,
+        ),
+    )
     multicast_group: str = field(default="239.255.42.99", metadata=doc("multicast group"))
     interface: str = field(default="0.0.0.0", metadata=doc("local interface address"))
     local_address: str = field(default="127.0.0.1", metadata=doc("local address for unicast"))
@@ -156,7 +166,20 @@ class ReplaySection:
 
 
 @dataclass(frozen=True)
-class OptitrackRole:
+class Supervision:
+    """How the launcher treats a role that dies or hangs (every role section has these keys)."""
+
+    restart: Literal["never", "on-failure"] = field(
+        default="never", metadata=doc("restart the role when it dies or hangs")
+    )
+    max_restarts: int = field(default=3, metadata=doc("restarts allowed per session", ge=0, le=100))
+    backoff_s: float = field(
+        default=0.5, metadata=doc("real seconds before a restart, doubled each time", ge=0, le=60)
+    )
+
+
+@dataclass(frozen=True)
+class OptitrackRole(Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=OPTITRACK_BACKENDS))
     rate_hz: float = field(default=120.0, metadata=doc("frame rate (simulated)", gt=0, le=1000))
     rigid_body: str | int = field(default="robot", metadata=doc("rigid body name or id to publish"))
@@ -168,7 +191,7 @@ class OptitrackRole:
 
 
 @dataclass(frozen=True)
-class EyetrackerRole:
+class EyetrackerRole(Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=EYETRACKER_BACKENDS))
     rate_hz: float = field(default=75.0, metadata=doc("sample rate (simulated)", gt=0, le=2000))
     replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
@@ -181,14 +204,14 @@ class SerialSection:
 
 
 @dataclass(frozen=True)
-class HandleRole:
+class HandleRole(Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=HANDLE_BACKENDS))
     serial: SerialSection = field(default_factory=SerialSection, metadata=doc("serial settings"))
     replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
 
 
 @dataclass(frozen=True)
-class ParticipantRole:
+class ParticipantRole(Supervision):
     profile: str = field(default="default", metadata=doc("behaviour profile name or YAML path"))
     seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0))
     eye_position_mm: Vec3 = field(
@@ -197,12 +220,12 @@ class ParticipantRole:
 
 
 @dataclass(frozen=True)
-class PlainRole:
-    """A role with no settings beyond being run."""
+class PlainRole(Supervision):
+    """A role with no settings beyond being run and supervised."""
 
 
 @dataclass(frozen=True)
-class PredictorRole:
+class PredictorRole(Supervision):
     model: str = field(default="auto", metadata=doc("model directory, or auto: train and cache one"))
 
 
@@ -219,6 +242,10 @@ class RolesSection:
 
     def enabled(self) -> list[str]:
         return [name for name in ROLE_NAMES if getattr(self, name) is not None]
+
+    def supervision(self, name: str) -> Supervision:
+        section = getattr(self, name, None)
+        return section if isinstance(section, Supervision) else Supervision()
 
 
 def default_roles() -> RolesSection:

@@ -76,6 +76,7 @@ PARTICIPANT_TIP = ("participant", "tip")
 PARTICIPANT_HANDLE = ("participant", "handle")
 INTENT_PICK = ("intent", "pick")
 INTENT_PLACE = ("intent", "place")
+LAUNCHER_EVENTS = ("launcher", "events")
 
 STREAM_TYPES: dict[tuple[str, str], str] = {
     OPTITRACK_POSE: "RigidBodyPose",
@@ -90,4 +91,5 @@ STREAM_TYPES: dict[tuple[str, str], str] = {
     PARTICIPANT_HANDLE: "HandleCommand",
     INTENT_PICK: "IntentPrediction",
     INTENT_PLACE: "IntentPrediction",
+    LAUNCHER_EVENTS: "SessionEvent",
 }

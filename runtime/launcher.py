@@ -20,6 +20,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -29,7 +30,7 @@ from runtime import keys
 from runtime.bus import Bus, BusSettings, Publisher
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig
-from runtime.messages import GameEvent, GameState, RoleStatus, SessionControl
+from runtime.messages import GameEvent, GameState, RoleStatus, SessionControl, SessionEvent
 from runtime.role import SessionInfo
 from runtime.status import StatusBoard, StatusView
 
@@ -103,18 +104,21 @@ class Launcher:
         )
         self.clock = SessionClock(self.info.epoch_ns, s.time_scale)
         self.procs: dict[str, RoleProcess] = {}
-        self.board = StatusBoard(roles=["router", *config.roles.enabled()], trials=len(s.trials))
+        self.board = StatusBoard(roles=config.roles.enabled(), trials=len(s.trials))
         self.events: queue.SimpleQueue[GameEvent] = queue.SimpleQueue()
         self.interrupted = threading.Event()
         self.failures: list[str] = []
         self.view_enabled = sys.stdout.isatty() if view is None else view
         self.control: Publisher[SessionControl] | None = None
+        self.session_events: Publisher[SessionEvent] | None = None
+        self.restarts: dict[str, int] = {}
+        self.trial_command: Callable[[str], SessionControl] | None = None
 
     # --- processes ---
     def spawn(self, role: str) -> None:
         info_path = self.session_dir / "session.json"
         log_path = self.session_dir / "logs" / f"{role}.log"
-        log_file = log_path.open("wb")
+        log_file = log_path.open("ab")
         env = dict(os.environ)
         if self.config.roles.game is not None and self.config.game.display == "offscreen":
             env["SDL_VIDEODRIVER"] = "dummy"
@@ -129,13 +133,81 @@ class Launcher:
         self.procs[role] = RoleProcess(role, popen, log_path, log_file)
 
     def check_processes(self) -> None:
-        for p in self.procs.values():
+        """Detect roles that died (exit) or hang (no heartbeat, or a main loop that stopped
+        checking in, for longer than ``session.hang_timeout_s``), and apply their restart policy."""
+        now = time.monotonic()
+        hang_s = self.config.session.hang_timeout_s
+        for role, p in list(self.procs.items()):
             code = p.popen.poll()
-            if code is not None and p.name not in self.board.exited:
-                self.board.exited[p.name] = code
-                msg = f"role {p.name} exited with code {code}; last lines of {p.log_path}:\n{p.tail()}"
-                self.failures.append(msg)
-                raise SessionFailed(msg)
+            if code is not None:
+                self.on_failure(role, code, "role_died")
+                continue
+            status = self.board.status.get(role)
+            if role == "router" or status is None or status.state not in ("ready", "running"):
+                continue
+            silent_s = now - self.board.seen_at[role]
+            if silent_s > hang_s or status.loop_age_ms > 1000 * hang_s:
+                detail = f"no heartbeat for {silent_s:.2f} s, main loop silent for {status.loop_age_ms} ms"
+                log.warning("role %s hangs (%s): killing it", role, detail)
+                p.popen.kill()
+                p.popen.wait()
+                self.on_failure(role, p.popen.returncode, "role_hung", detail)
+
+    def on_failure(self, role: str, code: int, kind: str, detail: str = "") -> None:
+        p = self.procs[role]
+        self.board.exited[role] = code
+        self.board.status.pop(role, None)
+        self.publish_event(kind, role, code, detail)
+        policy = self.config.roles.supervision(role) if role != "router" else None
+        done = self.restarts.get(role, 0)
+        if code == 0 and role == "game":
+            raise SessionFailed("the game window was closed")
+        if policy is None or policy.restart == "never" or done >= policy.max_restarts:
+            what = "hung" if kind == "role_hung" else f"exited with code {code}"
+            msg = f"role {role} {what}; last lines of {p.log_path}:\n{p.tail()}"
+            self.failures.append(msg)
+            raise SessionFailed(msg)
+        time.sleep(policy.backoff_s * 2**done)
+        self.restarts[role] = done + 1
+        self.board.restarts[role] = done + 1
+        self.board.exited.pop(role, None)
+        p.log_file.close()
+        self.spawn(role)
+        self.wait_until(
+            lambda: self.board.state_of(role) in ("ready", "running"),
+            self.config.session.startup_timeout_s,
+            f"{role} to restart",
+        )
+        if self.trial_command is not None:
+            if role == "recorder":  # a new segment file for the running trial
+                index = self.trial_command("prepare_trial").trial
+                self.send(self.trial_command("prepare_trial"))
+                self.wait_until(
+                    lambda: self.board.detail_of("recorder") == f"recording {index}", 10.0, "the new segment"
+                )
+            elif role == "game":  # the game's state is gone: the trial starts again
+                self.send(self.trial_command("start_trial"))
+        self.publish_event("role_restarted", role, code, f"restart {done + 1} of {policy.max_restarts}")
+        log.warning("role %s restarted (%d of %d)", role, done + 1, policy.max_restarts)
+
+    def publish_event(
+        self, kind: str, role: str | None = None, code: int | None = None, detail: str = ""
+    ) -> None:
+        if self.session_events is not None:
+            self.session_events.publish(
+                SessionEvent(
+                    t_ns=self.clock.now_ns(),
+                    kind=kind,  # type: ignore[arg-type]
+                    role=role,
+                    exit_code=code,
+                    restarts=self.restarts.get(role, 0) if role else 0,
+                    detail=detail,
+                )
+            )
+
+    def send(self, msg: SessionControl) -> None:
+        assert self.control is not None
+        self.control.publish(msg)
 
     def stop_all(self, control: Publisher[SessionControl] | None) -> None:
         if control is not None:
@@ -197,6 +269,7 @@ class Launcher:
             settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting)
             with Bus(settings, "launcher", self.clock) as bus, StatusView(self.board, self.view_enabled):
                 self.control = bus.publisher_at(bus.keys.control, SessionControl)
+                self.session_events = bus.publisher(*keys.LAUNCHER_EVENTS, SessionEvent)
                 bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)
                 bus.subscribe(bus.keys.data(*keys.GAME_STATE), GameState, self.on_state)
                 bus.subscribe(bus.keys.data(*keys.GAME_EVENTS), GameEvent, self.events.put)
@@ -258,11 +331,14 @@ class Launcher:
                 practice=practice,
             )
 
+        self.trial_command = command
+
         if "recorder" in cfg.roles.enabled():
             control.publish(command("prepare_trial"))
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"recording {index}", 10.0, "the recorder's file"
             )
+        self.publish_event("trial_start", detail=name)
         start = command("start_trial")
         start_ns = start.t_ns
         control.publish(start)
@@ -276,6 +352,9 @@ class Launcher:
                 lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, ""
             )
         time.sleep(0.2)  # let the last samples of the trial reach the recorder
+        self.trial_command = None
+        self.publish_event("trial_end", detail=name)
+        time.sleep(0.05)
         control.publish(command("end_trial"))
         if "recorder" in cfg.roles.enabled():
             self.wait_until(

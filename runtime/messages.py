@@ -228,11 +228,32 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     model: str = ""
 
 
+# --- session ---------------------------------------------------------------------------------
+
+SessionEventKind: TypeAlias = Literal[
+    "session_start", "trial_start", "trial_end", "role_died", "role_hung", "role_restarted", "session_end"
+]
+
+
+class SessionEvent(Message, frozen=True, kw_only=True):
+    """Something the launcher did or saw, recorded with the data (``launcher/events``)."""
+
+    kind: SessionEventKind
+    role: str | None = None
+    exit_code: int | None = None
+    restarts: int = 0
+    detail: str = ""
+
+
 # --- control -----------------------------------------------------------------------------------
 
 
 class RoleStatus(Message, frozen=True, kw_only=True):
-    """A role's heartbeat and counters, on ``bc/<session>/@status/<role>``."""
+    """A role's heartbeat and counters, on ``bc/<session>/@status/<role>``.
+
+    ``loop_age_ms``: how long ago the role's main loop last checked in; a large value with a
+    running heartbeat means the main loop hangs.
+    """
 
     role: str
     pid: int
@@ -240,6 +261,7 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     counters: dict[str, int] = msgspec.field(default_factory=dict)
     rates_hz: dict[str, float] = msgspec.field(default_factory=dict)
     detail: str = ""
+    loop_age_ms: int = 0
 
 
 class SessionControl(Message, frozen=True, kw_only=True):
@@ -271,6 +293,7 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         TipSegment,
         HandleCommand,
         IntentPrediction,
+        SessionEvent,
         RoleStatus,
         SessionControl,
     )

@@ -16,6 +16,7 @@ import queue
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -66,6 +67,32 @@ class SessionInfo:
         return cls(**d)
 
 
+class StopSignal(threading.Event):
+    """The role's stop flag, which is also its liveness mark.
+
+    Every role loop checks ``ctx.stop`` at least every 200 ms of real time; each check records the
+    time, and the heartbeat reports how long ago the last one was, so a main loop that hangs (while
+    zenoh's threads and the heartbeat thread still run) shows up as hung.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.last_check = time.monotonic()
+
+    def is_set(self) -> bool:
+        self.last_check = time.monotonic()
+        return super().is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        self.last_check = time.monotonic()
+        result = super().wait(timeout)
+        self.last_check = time.monotonic()
+        return result
+
+    def loop_age_s(self) -> float:
+        return time.monotonic() - self.last_check
+
+
 @dataclass
 class RoleContext:
     """A role's view of its session: config, clock, bus settings, and the stop signal."""
@@ -74,7 +101,7 @@ class RoleContext:
     info: SessionInfo
     config: SessionConfig
     clock: SessionClock
-    stop: threading.Event = field(default_factory=threading.Event)
+    stop: StopSignal = field(default_factory=StopSignal)
     controls: queue.Queue[SessionControl] = field(default_factory=queue.Queue)
 
     @property
@@ -92,7 +119,7 @@ class RoleContext:
     def open_bus(self, listen_control: bool = True) -> Iterator[Bus]:
         """This role's bus; with ``listen_control`` the launcher's commands feed ``controls``
         and ``stop``."""
-        with Bus(self.bus_settings(), self.role, self.clock) as bus:
+        with Bus(self.bus_settings(), self.role, self.clock, self.stop.loop_age_s) as bus:
             if listen_control:
                 bus.subscribe(self.keys.control, SessionControl, self._on_control)
             yield bus

@@ -28,6 +28,7 @@ class StatusBoard:
     status: dict[str, RoleStatus] = field(default_factory=dict)
     seen_at: dict[str, float] = field(default_factory=dict)
     exited: dict[str, int] = field(default_factory=dict)
+    restarts: dict[str, int] = field(default_factory=dict)
     trial: tuple[int, str] | None = None
     completed: int = 0
     placed: int = 0
@@ -81,6 +82,8 @@ class StatusBoard:
             table.add_row(key.split("/", 2)[-1], f"{hz:.1f} Hz")
         for role, n in self.errors().items():
             table.add_row(f"errors {role}", str(n))
+        for role, n in self.restarts.items():
+            table.add_row(f"restarts {role}", str(n))
         return table
 
     def line(self) -> str:

@@ -48,7 +48,7 @@ def test_saved_model_protocol(study: Path, tmp_path: Path) -> None:
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert list(report["protocols"]) == ["model"]
     for block in report["protocols"]["model"].values():
-        _check_block(block, 8)
+        _check_block(block, 9)  # round(0.1 s * 75 Hz) + 1
 
 
 def test_participant_protocol_never_shares_a_participant(study: Path) -> None:

@@ -56,10 +56,10 @@ def test_tampered_file_is_refused(model_dir: Path, tmp_path: Path) -> None:
 
 def test_untrusted_type_is_refused_even_with_a_matching_hash(model_dir: Path, tmp_path: Path) -> None:
     import hashlib
-    from collections import OrderedDict
+    from fractions import Fraction
 
     d = _copy(model_dir, tmp_path / "m")
-    sio.dump({"svm": OrderedDict(a=1)}, d / "place.skops")  # a type that is not on our list
+    sio.dump({"svm": Fraction(1, 3)}, d / "place.skops")  # a type that is not on our list
     manifest = json.loads((d / MANIFEST).read_text())
     manifest["files"]["place"]["sha256"] = hashlib.sha256((d / "place.skops").read_bytes()).hexdigest()
     (d / MANIFEST).write_text(json.dumps(manifest))
