@@ -65,10 +65,13 @@ def main(recordings: Path | None, out: Path) -> int:
         print("timing_s:", json.dumps(report["timing_s"]))
         for p, by_action in report["protocols"].items():
             for a, block in by_action.items():
-                print(f"  {p:11s} {a:5s} fit {block['timing_s']['fit']:6.1f} s  score {block['timing_s']['score']:6.1f} s")
+                t = block["timing_s"]
+                print(f"  {p:11s} {a:5s} fit {t['fit']:6.1f} s  score {t['score']:6.1f} s")
         naive, fast = naive_vs_fast(root)
-        print(f"place SVM per (episode, shift): naive {naive * 1e3:.2f} ms, fast {fast * 1e3:.3f} ms, "
-              f"speed-up {naive / fast:.0f}x")
+        print(
+            f"place SVM per (episode, shift): naive {naive * 1e3:.2f} ms, fast {fast * 1e3:.3f} ms, "
+            f"speed-up {naive / fast:.0f}x"
+        )
     return status
 
 

@@ -38,6 +38,11 @@ def is_open_match(cell: GameObject, block_type: int) -> bool:
 class BlockCopyRules:
     """The paper's candidate sets: pick = the present stock pieces; place = every pattern cell."""
 
+    #: A pick is low-chance when this many stock pieces are present and each has an open matching cell.
+    low_chance_pick_candidates: int = 4
+    #: A place is low-chance when the held piece's type matches this many open cells (inclusive).
+    low_chance_place_open: tuple[int, int] = (4, 6)
+
     def pick(self, state: GameState) -> PickContext:
         stock = [o for o in state.objects if o.kind == "stock" and o.present]
         cells = [o for o in state.objects if o.kind == "cell"]
@@ -51,11 +56,6 @@ class BlockCopyRules:
             tuple(c.block_type == held_type for c in cells),
             tuple(c.complete for c in cells),
         )
-
-    #: A pick is low-chance when this many stock pieces are present and each has an open matching cell.
-    low_chance_pick_candidates: int = 4
-    #: A place is low-chance when the held piece's type matches this many open cells (inclusive).
-    low_chance_place_open: tuple[int, int] = (4, 6)
 
     def pick_is_low_chance(self, context: PickContext) -> bool:
         valid = sum(1 for p in context.partners if p)

@@ -24,7 +24,6 @@ from predictor.rows import build_rows
 from predictor.series import GAP_FILLS
 from runtime.recording import RecordingError
 
-
 log = logging.getLogger(__name__)
 REPORT = "report.json"
 

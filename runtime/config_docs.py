@@ -1,12 +1,13 @@
 """Generate docs/configuration.md's key reference from the config classes (one source of truth).
 
-``python -m runtime.config_docs > docs/configuration-keys.md``; a test keeps the file current.
+The table ends docs/configuration.md; a test keeps it current.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
+from pathlib import Path
 import types
 import typing
 from dataclasses import MISSING, fields
@@ -82,5 +83,16 @@ def render() -> str:
     return "\n".join(lines) + "\n"
 
 
+def write(path: Path) -> None:
+    """Replace the generated table at the end of ``path``."""
+    text = path.read_text()
+    marker = "<!-- generated"
+    head = text[: text.index(marker)] if marker in text else text
+    path.write_text(head + render())
+
+
 if __name__ == "__main__":
-    sys.stdout.write(render())
+    if sys.argv[1:] == ["--write"]:
+        write(Path(__file__).resolve().parents[1] / "docs" / "configuration.md")
+    else:
+        sys.stdout.write(render())

@@ -7,8 +7,9 @@ top-left corner, x to the right, y down; :mod:`devices.gaipat.frame` turns them 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, TypeAlias, get_args
+from typing import Literal, TypeAlias, cast, get_args
 
 from devices.gaipat.errors import RowError
 from devices.gaipat.tables import Row
@@ -66,7 +67,7 @@ class TableEvent:
         block: int | None = None
         if kind in ("grasp", "release"):
             block = row.integer("block_id", "block")
-        return cls(timestamp_ms(row), kind, block)  # type: ignore[arg-type]
+        return cls(timestamp_ms(row), cast(TableEventKind, kind), block)
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ class TableState:
     blocks: dict[int, BlockPose]
 
     @classmethod
-    def parser(cls, block_ids: list[int]):  # type: ignore[no-untyped-def]
+    def parser(cls, block_ids: list[int]) -> Callable[[Row], TableState]:
         """A ``from_row`` for a file with columns ``<n>_x0 ... <n>_level, <n>_holding`` per block."""
 
         def parse(row: Row) -> TableState:
@@ -150,7 +151,7 @@ class ParticipantInfo:
     recorded: dict[str, bool]
 
     @classmethod
-    def parser(cls, figures: list[str]):  # type: ignore[no-untyped-def]
+    def parser(cls, figures: list[str]) -> Callable[[Row], ParticipantInfo]:
         def parse(row: Row) -> ParticipantInfo:
             calibration = {k: row.text(k) for k in ("pupil", "fovio", "tobii") if k in row.index}
             recorded = {f: row.text(f) == "1" for f in figures if f in row.index}

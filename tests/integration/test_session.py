@@ -195,3 +195,12 @@ def test_recording_opens_in_foxglove_reader(
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["invalid"] == 0
     assert summary["messages"] == summary["statistics_message_count"] > 1000
+
+
+def test_ci_natnet_session_completes_a_full_trial(tmp_path: Path) -> None:
+    """Motion capture through real NatNet UDP: simulated → our NatNet server → our client → zenoh."""
+    result = blockcopy("run", "configs/ci-natnet.yaml", "--out", str(tmp_path), "--no-view")
+    assert result.returncode == 0, result.stderr[-3000:]
+    (path,) = tmp_path.rglob("*.mcap")
+    events = [r.message for r in read_messages(path) if isinstance(r.message, GameEvent)]
+    assert any(e.kind == "trial_complete" and e.complete_cells == 24 for e in events)

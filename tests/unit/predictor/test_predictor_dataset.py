@@ -26,43 +26,102 @@ def _cell_xy(i: int) -> tuple[float, float]:
 
 
 def _state(t_ns: int, complete: set[int], held: int | None) -> GameState:
-    objs = [GameObject(id=f"stock/{k}", kind="stock", block_type=k, orientation=0, x_mm=x, y_mm=y, size_mm=60)
-            for k, (x, y) in STOCK.items()]
-    objs += [GameObject(id=f"cell/{i}", kind="cell", block_type=t, orientation=0, x_mm=_cell_xy(i)[0],
-                        y_mm=_cell_xy(i)[1], size_mm=60, complete=i in complete) for i, t in enumerate(CELL_TYPES)]
+    objs = [
+        GameObject(id=f"stock/{k}", kind="stock", block_type=k, orientation=0, x_mm=x, y_mm=y, size_mm=60)
+        for k, (x, y) in STOCK.items()
+    ]
+    objs += [
+        GameObject(
+            id=f"cell/{i}",
+            kind="cell",
+            block_type=t,
+            orientation=0,
+            x_mm=_cell_xy(i)[0],
+            y_mm=_cell_xy(i)[1],
+            size_mm=60,
+            complete=i in complete,
+        )
+        for i, t in enumerate(CELL_TYPES)
+    ]
     h = None if held is None else HeldPiece(block_type=held, orientation=0, from_id=f"stock/{held}")
-    return GameState(t_ns=t_ns, trial=1, running=True, objects=objs, held=h, gripper="open",
-                     gripper_progress=0, tip_x_mm=None, tip_y_mm=None, placed=0, to_place=6)
+    return GameState(
+        t_ns=t_ns,
+        trial=1,
+        running=True,
+        objects=objs,
+        held=h,
+        gripper="open",
+        gripper_progress=0,
+        tip_x_mm=None,
+        tip_y_mm=None,
+        placed=0,
+        to_place=6,
+    )
 
 
 def write_handmade(path: Path, participant: str = "P1", practice: bool = False) -> None:
     """Gaze at stock/2 then pick it (1 s); look at cell/4 and place (2 s); pick stock/0, mismatch on
     cell/2, re-pick stock/0 and place on cell/0. A tracking gap at 0.5 s."""
     keys = SessionKeys("s1")
-    events = [(0, "trial_start", None, None), (1000, "pick", "stock/2", 2), (3000, "place", "cell/4", 2),
-              (4000, "pick", "stock/0", 0), (5000, "mismatch", "cell/2", None), (6000, "pick", "stock/0", 0),
-              (7000, "place", "cell/0", 0)]
-    looks = [(0, STOCK[2]), (1000, _cell_xy(4)), (3000, STOCK[0]), (4000, _cell_xy(2)), (5000, STOCK[0]),
-             (6000, _cell_xy(0))]
-    meta = {"participant": participant, "session": "s1", "trial": "1", "trial_name": "a",
-            "practice": str(practice).lower(), "source": "batch"}
+    events = [
+        (0, "trial_start", None, None),
+        (1000, "pick", "stock/2", 2),
+        (3000, "place", "cell/4", 2),
+        (4000, "pick", "stock/0", 0),
+        (5000, "mismatch", "cell/2", None),
+        (6000, "pick", "stock/0", 0),
+        (7000, "place", "cell/0", 0),
+    ]
+    looks = [
+        (0, STOCK[2]),
+        (1000, _cell_xy(4)),
+        (3000, STOCK[0]),
+        (4000, _cell_xy(2)),
+        (5000, STOCK[0]),
+        (6000, _cell_xy(0)),
+    ]
+    meta = {
+        "participant": participant,
+        "session": "s1",
+        "trial": "1",
+        "trial_name": "a",
+        "practice": str(practice).lower(),
+        "source": "batch",
+    }
     with RecordingWriter(path, meta) as w:
         msgs: list[tuple[int, str, object]] = []
         for seq, t_ms in enumerate(np.arange(0, 7200, 1000 / 75)):
             t = int(t_ms * MS)
             target = [xy for start, xy in looks if start <= t_ms][-1]
             gap = 500 <= t_ms < 600
-            msgs.append((t, keys.data(*FUSION_GAZE), ScreenGaze(
-                t_ns=t, seq=seq, x_mm=None if gap else target[0], y_mm=None if gap else target[1],
-                valid=not gap, on_screen=not gap)))
+            msgs.append(
+                (
+                    t,
+                    keys.data(*FUSION_GAZE),
+                    ScreenGaze(
+                        t_ns=t,
+                        seq=seq,
+                        x_mm=None if gap else target[0],
+                        y_mm=None if gap else target[1],
+                        valid=not gap,
+                        on_screen=not gap,
+                    ),
+                )
+            )
         for seq, t_ms in enumerate(range(0, 7200, 33)):
             complete = {1, 7} | ({4} if t_ms >= 3000 else set()) | ({0} if t_ms >= 7000 else set())
             held = 2 if 1000 <= t_ms < 3000 else 0 if (4000 <= t_ms < 5000 or 6000 <= t_ms < 7000) else None
-            msgs.append((t_ms * MS, keys.data(*GAME_STATE),
-                         _with_seq(_state(t_ms * MS, complete, held), seq)))
+            msgs.append(
+                (t_ms * MS, keys.data(*GAME_STATE), _with_seq(_state(t_ms * MS, complete, held), seq))
+            )
         for seq, (t_ms, kind, oid, bt) in enumerate(events):
-            msgs.append((t_ms * MS, keys.data(*GAME_EVENTS), GameEvent(
-                t_ns=t_ms * MS, seq=seq, trial=1, kind=kind, object_id=oid, block_type=bt)))
+            msgs.append(
+                (
+                    t_ms * MS,
+                    keys.data(*GAME_EVENTS),
+                    GameEvent(t_ns=t_ms * MS, seq=seq, trial=1, kind=kind, object_id=oid, block_type=bt),
+                )
+            )
         for t, key, msg in sorted(msgs, key=lambda m: m[0]):
             w.write(key, msg, t)  # type: ignore[arg-type]
 
@@ -83,7 +142,10 @@ def test_segmentation_labels_and_context(tmp_path: Path) -> None:
     trial = ds.trials[0]
     assert trial.rate_hz == 75.0 and len(trial.t_ns) == pytest.approx(7200 / (1000 / 75), abs=1)
     first = picks[0]
-    assert first.start_index == 0 and trial.t_ns[first.action_index] <= 1000 * MS < trial.t_ns[first.action_index + 1]
+    assert (
+        first.start_index == 0
+        and trial.t_ns[first.action_index] <= 1000 * MS < trial.t_ns[first.action_index + 1]
+    )
     assert isinstance(first.context, PickContext)
     assert first.context.partners[first.label] == ("cell/4", "cell/5")
     place = places[0]
@@ -97,7 +159,9 @@ def test_segmentation_labels_and_context(tmp_path: Path) -> None:
     gap = (trial.t_ns >= 500 * MS) & (trial.t_ns < 600 * MS)
     assert np.isnan(trial.distances_mm[gap]).all() and not np.isnan(trial.distances_mm[~gap]).any()
     # the distance to the fixated stock piece is 0 just before the first pick (the gaze moves on at 1 s)
-    assert trial.distances_mm[first.action_index - 1, trial.columns["stock/2"]] == pytest.approx(0.0, abs=1e-3)
+    assert trial.distances_mm[first.action_index - 1, trial.columns["stock/2"]] == pytest.approx(
+        0.0, abs=1e-3
+    )
 
 
 def test_rows_reach_before_the_trial_as_gaps(tmp_path: Path) -> None:
@@ -117,5 +181,5 @@ def test_practice_trials_are_skipped_and_bad_files_rejected(tmp_path: Path) -> N
     with pytest.raises(DatasetError, match="no episodes"):
         load_dataset([tmp_path])
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file")
-    with pytest.raises(DatasetError, match="junk.mcap"):
+    with pytest.raises(DatasetError, match=r"junk\.mcap"):
         load_dataset([tmp_path / "junk.mcap"])

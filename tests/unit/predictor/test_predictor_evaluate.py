@@ -38,8 +38,11 @@ def test_report_shape_and_plots(study: Path, tmp_path: Path) -> None:
     place = report["protocols"]["kfold5"]["place"]
     assert place["accuracy"]["svm"][0] > place["chance"] + 0.3
     assert set(report["gap_fill_comparison"]) == {"zero", "hold", "interpolate"}
-    assert {p.name for p in tmp_path.glob("*.png")} == {"accuracy_kfold5.png", "accuracy_participant.png",
-                                                        "profiles.png"}
+    assert {p.name for p in tmp_path.glob("*.png")} == {
+        "accuracy_kfold5.png",
+        "accuracy_participant.png",
+        "profiles.png",
+    }
 
 
 def test_saved_model_protocol(study: Path, tmp_path: Path) -> None:

@@ -43,7 +43,9 @@ def test_online_scorer_is_the_offline_model(fitted) -> None:  # type: ignore[no-
     episode = rows.episodes[3]
     trial = ds.trials[episode.trial]
     end = episode.action_index
-    windows = {oid: trial.distances_mm[max(end - 299, 0) : end + 1, col] for oid, col in trial.columns.items()}
+    windows = {
+        oid: trial.distances_mm[max(end - 299, 0) : end + 1, col] for oid, col in trial.columns.items()
+    }
     windows = {k: np.r_[np.full(300 - len(v), np.nan), v] for k, v in windows.items()}
     scorer = OnlineScorer.from_models({"place": {"svm": pipe}}, FeatureParams(), "place")
     probs = scorer.probabilities(episode.context, windows)

@@ -38,7 +38,7 @@ def test_round_trip(model_dir: Path) -> None:
 
 
 def test_not_ours(tmp_path: Path) -> None:
-    with pytest.raises(ModelFileError, match="no manifest.json"):
+    with pytest.raises(ModelFileError, match=r"no manifest\.json"):
         load_models(tmp_path)
     (tmp_path / MANIFEST).write_text(json.dumps({"format": "something-else"}))
     with pytest.raises(ModelFileError, match="format 'something-else'"):
@@ -50,7 +50,7 @@ def test_tampered_file_is_refused(model_dir: Path, tmp_path: Path) -> None:
     data = bytearray((d / "place.skops").read_bytes())
     data[len(data) // 2] ^= 0xFF
     (d / "place.skops").write_bytes(bytes(data))
-    with pytest.raises(ModelFileError, match="SHA-256 .* altered"):
+    with pytest.raises(ModelFileError, match=r"SHA-256 .* altered"):
         load_models(d)
 
 
@@ -72,5 +72,5 @@ def test_incompatible_versions(model_dir: Path, tmp_path: Path) -> None:
     manifest = json.loads((d / MANIFEST).read_text())
     manifest["versions"]["scikit-learn"] = "0.24.2"
     (d / MANIFEST).write_text(json.dumps(manifest))
-    with pytest.raises(ModelFileError, match="scikit-learn '0.24.2'"):
+    with pytest.raises(ModelFileError, match=r"scikit-learn .0\.24\.2."):
         load_models(d)

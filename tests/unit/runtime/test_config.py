@@ -106,3 +106,10 @@ def test_cli_exits_2_and_starts_nothing(tmp_path: Path, capsys: pytest.CaptureFi
 @pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "configs").glob("*.yaml")))
 def test_shipped_configs_are_valid(name: str) -> None:
     load_config(REPO / "configs" / name)
+
+
+def test_configuration_key_reference_is_current() -> None:
+    from runtime.config_docs import render
+
+    doc = (REPO / "docs" / "configuration.md").read_text()
+    assert doc.endswith(render()), "regenerate the table: see docs/configuration.md"
