@@ -1,16 +1,17 @@
 """Generate docs/configuration.md's key reference from the config classes (one source of truth).
 
-The table ends docs/configuration.md; a test keeps it current.
+``python -m runtime.config_docs --write`` updates the table at the end of docs/configuration.md;
+a test keeps it current.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
-from pathlib import Path
 import types
 import typing
 from dataclasses import MISSING, fields
+from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
 from runtime.config import SessionConfig
