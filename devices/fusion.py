@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import queue
 
+import numpy as np
+from numpy.typing import NDArray
+
 from runtime import keys
 from runtime.bus import Bus, Publisher
 from runtime.config import robot_geometry, screen_geometry
-from runtime.geometry import Pose, RobotGeometry, Screen, gaze_on_screen, tip_on_screen
+from runtime.geometry import Array, Pose, RobotGeometry, Screen, gaze_on_screen, tip_on_screen
+from runtime.geometry_many import intersect_many, matvec, quat_to_matrix_many, to_screen_mm_many
 from runtime.messages import GazeRay, RigidBodyPose, ScreenGaze, TipPosition
 from runtime.role import RoleContext
 
@@ -57,6 +61,35 @@ class Fusion:
             eye_distance_mm=distance_mm,
             source_seq=msg.seq,
         )
+
+
+    # --- many samples at once (the batch simulator) ---------------------------------------------
+
+    @staticmethod
+    def pose_matrices(orientations_xyzw: Array) -> Array:
+        """The rotation matrices fusion builds from reported orientations, ``(n, 3, 3)``."""
+        return quat_to_matrix_many(orientations_xyzw)
+
+    def tips_many(self, rotations: Array, positions_m: Array) -> Array:
+        """The tip in screen mm for each valid reported pose, ``(n, 3)`` (as :meth:`on_pose`)."""
+        return to_screen_mm_many(self.screen, matvec(rotations, self.robot.tip_m) + positions_m)
+
+    def gaze_many(
+        self, rotations: Array, positions_m: Array, origins_mm: Array, directions: Array
+    ) -> tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
+        """Gaze rays met with the screen, each with the newest pose before it (as :meth:`on_gaze`):
+        ``(points_mm (n, 2), eye_distance_mm (n,), valid (n,), on_screen (n,))``; rays with NaN
+        rows are invalid."""
+        mount = self.robot.tracker
+        tracker_rot = np.einsum("nij,jk->nik", rotations, mount.rotation)
+        tracker_pos = matvec(rotations, mount.translation) + positions_m
+        origin_m = matvec(tracker_rot, origins_mm / 1000.0) + tracker_pos
+        direction_w = matvec(tracker_rot, directions)
+        with np.errstate(invalid="ignore"):
+            points, distance, hit = intersect_many(self.screen, origin_m, direction_w)
+            x, y = points[:, 0], points[:, 1]
+            on = hit & (x >= 0.0) & (x <= self.screen.width_mm) & (y >= 0.0) & (y <= self.screen.height_mm)
+        return points[:, :2], distance, hit, on
 
 
 def main(ctx: RoleContext) -> int:

@@ -15,6 +15,7 @@ from dataclasses import astuple, dataclass, fields
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
 from runtime.geometry import (
     Array,
@@ -25,10 +26,19 @@ from runtime.geometry import (
     look_rotation,
     matrix_to_quat,
 )
+from runtime.geometry_many import (
+    dot,
+    look_rotation_many,
+    matrix_to_quat_many,
+    matvec,
+    normalise,
+    to_world_m_many,
+)
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 Draw = Callable[[np.random.Generator], float]
+IntArray = NDArray[np.int64]
 
 
 class PointTrack2(Protocol):
@@ -41,6 +51,12 @@ class PointTrack3(Protocol):
     """A 3-D point over time, e.g. :class:`devices.participant.tracks.TipTrack`."""
 
     def at(self, t_ns: int) -> tuple[float, float, float]: ...
+
+
+class PointTrackMany(Protocol):
+    """A point over time queried at many times at once (``(n, dims)``), e.g. the tracks' ``at_many``."""
+
+    def at_many(self, t_ns: IntArray) -> Array: ...
 
 
 @dataclass(frozen=True)
@@ -108,6 +124,19 @@ class Outages:
             self._intervals.popleft()
         return any(s <= t_ns < e for s, e in self._intervals)
 
+    def covers_many(self, t_ns: IntArray) -> NDArray[np.bool_]:
+        """:meth:`covers` at each of ``t_ns`` (ascending, spanning less than 5 s): the same
+        outages are drawn, in the same order, as by the scalar queries."""
+        if not len(t_ns):
+            return np.zeros(0, dtype=bool)
+        last = int(t_ns[-1])
+        self.covers(int(t_ns[0]))
+        self.covers(last)
+        starts = np.array([iv[0] for iv in self._intervals], dtype=np.int64)
+        ends = np.array([iv[1] for iv in self._intervals], dtype=np.int64)
+        i = np.searchsorted(starts, t_ns, side="right") - 1
+        return np.asarray((i >= 0) & (t_ns < ends[np.maximum(i, 0)]))
+
 
 def _poisson_gap(rate_per_min: float) -> Draw:
     if rate_per_min <= 0:
@@ -161,6 +190,12 @@ class _Wobble:
         values = (self.amplitudes_deg * np.sin(2 * math.pi * self.freqs_hz * t_s + self.phases)).sum(axis=1)
         return float(values[0]), float(values[1])
 
+    def at_many(self, t_ns: IntArray) -> Array:
+        """:meth:`at` at each of ``t_ns``: shape ``(n, 2)``."""
+        t_s = (np.asarray(t_ns) / 1e9)[:, None, None]
+        phase = 2 * math.pi * self.freqs_hz * t_s + self.phases
+        return np.asarray((self.amplitudes_deg * np.sin(phase)).sum(axis=2))
+
 
 class SimulatedMocap:
     """The robot's rigid-body pose as motion capture reports it.
@@ -202,6 +237,31 @@ class SimulatedMocap:
         pose = self.true_pose(tip_track, t_ns)
         p = pose.translation + self._rng.normal(0.0, self._noise_m, size=3)
         return (float(p[0]), float(p[1]), float(p[2])), matrix_to_quat(pose.rotation), True
+
+    # --- many samples at once (the batch simulator) ---------------------------------------------
+
+    def rotations_many(self, t_ns: IntArray) -> Array:
+        """:meth:`rotation` at each of ``t_ns``: shape ``(n, 3, 3)``."""
+        wobble = self._wobble.at_many(t_ns)
+        into = -self.screen.normal
+        u, v = _perpendicular_basis(into, self.screen.x_axis)
+        yaw = np.tan(np.radians(wobble[:, 0]))
+        pitch = np.tan(np.radians(wobble[:, 1] - self._tilt_deg))
+        forward = normalise(into + yaw[:, None] * u + pitch[:, None] * v)
+        return look_rotation_many(forward, -self.screen.y_axis)
+
+    def true_poses_many(self, tip_track: PointTrackMany, t_ns: IntArray) -> tuple[Array, Array]:
+        """:meth:`true_pose` at each of ``t_ns``: ``(rotations (n, 3, 3), translations_m (n, 3))``."""
+        rotations = self.rotations_many(t_ns)
+        tip_world = to_world_m_many(self.screen, tip_track.at_many(t_ns))
+        return rotations, tip_world - matvec(rotations, self.robot.tip_m)
+
+    def sample_many(self, tip_track: PointTrackMany, t_ns: IntArray) -> tuple[Array, Array, NDArray[np.bool_]]:
+        """:meth:`sample` at each of ``t_ns`` (in order, drawing the same noise as one call per
+        sample): ``(positions_m (n, 3), orientations_xyzw (n, 4), valid (n,))``."""
+        rotations, translations = self.true_poses_many(tip_track, t_ns)
+        noise = self._rng.normal(0.0, self._noise_m, size=(len(t_ns), 3))
+        return translations + noise, matrix_to_quat_many(rotations), np.ones(len(t_ns), dtype=bool)
 
 
 class SimulatedEyeTracker:
@@ -287,6 +347,41 @@ class SimulatedEyeTracker:
         origin_mm, direction = self.robot.ray_to_tracker(pose, eye_m, d)
         pupil_mm = 3.5 + 0.3 * math.sin(2 * math.pi * 0.05 * t_ns / 1e9 + self._pupil_phase)
         return _vec3(origin_mm), _vec3(direction), True, pupil_mm
+
+    def sample_many(
+        self, gaze_track: PointTrackMany, rotations: Array, translations_m: Array, t_ns: IntArray
+    ) -> tuple[Array, Array, NDArray[np.bool_], Array]:
+        """:meth:`sample` at each of ``t_ns`` (ascending, less than 5 s apart), given the true body
+        poses: ``(origins_mm (n, 3), directions (n, 3), valid (n,), pupil_mm (n,))``, NaN rows
+        where invalid. Draws the same noise and outages as one call per sample."""
+        n = len(t_ns)
+        noise = self._noise_rng.normal(0.0, self.faults.noise_deg_rms / math.sqrt(2), size=(n, 2))
+        blink = self._blinks.covers_many(t_ns)
+        loss = self._losses.covers_many(t_ns)
+        away = self._long_losses.covers_many(t_ns)
+        valid = ~(blink | loss | away)
+        sway = self._sway.at_many(t_ns)
+        x, y, z = self.eye_position_mm
+        eye_mm = np.stack([x + self._sway_mm * sway[:, 0], y + self._sway_mm * sway[:, 1], np.full(n, z)], -1)
+        gaze = gaze_track.at_many(t_ns)
+        eye_m = to_world_m_many(self.screen, eye_mm)
+        target_m = to_world_m_many(self.screen, np.column_stack([gaze, np.zeros(n)]))
+        d = normalise(target_m - eye_m)
+        right = self.screen.x_axis
+        u = normalise(right - dot(d, right)[:, None] * d)
+        v = np.cross(d, u)
+        yaw = np.tan(np.radians(self.offset_deg[0] + noise[:, 0]))
+        pitch = np.tan(np.radians(self.offset_deg[1] + noise[:, 1]))
+        d = normalise(d + yaw[:, None] * u + pitch[:, None] * v)
+        # world -> tracker: the inverse of body ∘ mount
+        tracker_rot = np.einsum("nij,jk->nik", rotations, self.robot.tracker.rotation)
+        tracker_pos = matvec(rotations, self.robot.tracker.translation) + translations_m
+        origin_mm = 1000.0 * np.einsum("nji,nj->ni", tracker_rot, eye_m - tracker_pos)
+        direction = np.einsum("nji,nj->ni", tracker_rot, d)
+        pupil = 3.5 + 0.3 * np.sin(2 * math.pi * 0.05 * np.asarray(t_ns) / 1e9 + self._pupil_phase)
+        origin_mm[~valid] = np.nan
+        direction[~valid] = np.nan
+        return origin_mm, direction, valid, np.where(valid, pupil, np.nan)
 
 
 def _vec3(a: Array) -> Vec3:

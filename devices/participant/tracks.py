@@ -16,6 +16,9 @@ from __future__ import annotations
 import bisect
 from typing import Generic, TypeVar
 
+import numpy as np
+from numpy.typing import NDArray
+
 from runtime.messages import GazeSegment, TipSegment, Vec2, Vec3
 
 S = TypeVar("S", GazeSegment, TipSegment)
@@ -78,6 +81,35 @@ class _Track(Generic[S]):
         s = min_jerk((t_ns - seg.start_ns) / (seg.end_ns - seg.start_ns))
         return tuple(a + (b - a) * s for a, b in zip(seg.from_mm, seg.to_mm, strict=True))
 
+    def _values(self, t_ns: NDArray[np.int64]) -> NDArray[np.float64]:
+        """:meth:`_value` at each of ``t_ns`` (rows), with the same arithmetic, so equal to it."""
+        t = np.asarray(t_ns, dtype=np.int64)
+        if t.size and (self._newest_query_ns is None or int(t.max()) > self._newest_query_ns):
+            self._newest_query_ns = int(t.max())
+            self._prune(self._newest_query_ns - self._keep_ns)
+        out = np.empty((t.size, len(self._floor)))
+        out[:] = self._floor
+        if not self._segments:
+            return out
+        starts = np.asarray(self._starts, dtype=np.int64)
+        i = np.searchsorted(starts, t, side="right") - 1
+        has = i >= 0
+        ends = np.array([s.end_ns for s in self._segments], dtype=np.int64)
+        a = np.array([s.from_mm for s in self._segments], dtype=np.float64)
+        b = np.array([s.to_mm for s in self._segments], dtype=np.float64)
+        k = i[has]
+        start_k, end_k = starts[k], ends[k]
+        tk = t[has]
+        moving = tk < end_k
+        s = np.ones(tk.size)
+        x = (tk[moving] - start_k[moving]) / (end_k[moving] - start_k[moving])
+        x = np.clip(x, 0.0, 1.0)
+        s[moving] = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+        value = a[k] + (b[k] - a[k]) * s[:, None]
+        value[~moving] = b[k][~moving]  # at rest: exactly the end point, as the scalar path
+        out[has] = value
+        return out
+
     def _prune(self, before_ns: int) -> None:
         # Keep the segment active at ``before_ns``; drop everything before it, in batches.
         i = bisect.bisect_right(self._starts, before_ns) - 1
@@ -98,6 +130,10 @@ class GazeTrack(_Track[GazeSegment]):
         x, y = self._value(t_ns)
         return (x, y)
 
+    def at_many(self, t_ns: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The gaze points at each of ``t_ns``, shape ``(n, 2)``; equal to :meth:`at` row by row."""
+        return self._values(t_ns)
+
 
 class TipTrack(_Track[TipSegment]):
     """The true robot tip (screen mm, z in front of the screen) over time."""
@@ -109,3 +145,7 @@ class TipTrack(_Track[TipSegment]):
         """The tip (x_mm, y_mm, z_mm) at ``t_ns``."""
         x, y, z = self._value(t_ns)
         return (x, y, z)
+
+    def at_many(self, t_ns: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The tip at each of ``t_ns``, shape ``(n, 3)``; equal to :meth:`at` row by row."""
+        return self._values(t_ns)

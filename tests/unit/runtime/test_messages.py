@@ -4,67 +4,10 @@ import json
 
 import jsonschema
 import pytest
+from samples import SAMPLES
 
 from runtime import messages as m
 from runtime.keys import STREAM_TYPES, SessionKeys
-
-SAMPLES: list[m.Message] = [
-    m.RigidBodyPose(
-        t_ns=5,
-        device_t_ns=7,
-        frame_number=1,
-        body_id=2,
-        body_name="robot",
-        position_m=(0.1, 0.2, 0.3),
-        orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
-        mean_error_m=0.001,
-        valid=True,
-        latency_ns=5_500_000,
-    ),
-    m.GazeRay(t_ns=1, device_t_ns=2, origin_mm=None, direction=None, valid=False),
-    m.GazeRay(
-        t_ns=1,
-        device_t_ns=2,
-        origin_mm=(1.0, 2.0, 600.0),
-        direction=(0.0, 0.0, -1.0),
-        valid=True,
-        pupil_mm=3.2,
-    ),
-    m.HandleEvent(t_ns=1, device_t_ns=1, kind="rotate"),
-    m.ScreenGaze(t_ns=3, x_mm=10.0, y_mm=20.0, valid=True, on_screen=True, eye_distance_mm=640.0),
-    m.TipPosition(t_ns=3, x_mm=1.0, y_mm=2.0, z_mm=3.0, valid=True),
-    m.GameState(
-        t_ns=9,
-        trial=1,
-        running=True,
-        objects=[
-            m.GameObject(
-                id="cell/0", kind="cell", block_type=1, orientation=3, x_mm=1.0, y_mm=2.0, size_mm=65.0
-            )
-        ],
-        held=m.HeldPiece(block_type=1, orientation=2, from_id="stock/1"),
-        gripper="closed",
-        gripper_progress=1.0,
-        tip_x_mm=None,
-        tip_y_mm=None,
-        placed=3,
-        to_place=19,
-    ),
-    m.GameEvent(t_ns=4, trial=0, kind="pick", object_id="stock/2", handle_seq=9),
-    m.GazeSegment(t_ns=1, start_ns=2, end_ns=3, from_mm=(0.0, 0.0), to_mm=(1.0, 1.0)),
-    m.TipSegment(t_ns=1, start_ns=2, end_ns=3, from_mm=(0.0, 0.0, 1.0), to_mm=(1.0, 1.0, 1.0)),
-    m.HandleCommand(t_ns=1, at_ns=5, kind="trigger_down"),
-    m.IntentPrediction(
-        t_ns=1,
-        action="pick",
-        candidates=[m.Candidate(id="stock/0", probability=0.7)],
-        predicted_id="stock/0",
-        compute_ns=1000,
-    ),
-    m.SessionEvent(t_ns=1, kind="role_restarted", role="game", exit_code=-9, restarts=1),
-    m.RoleStatus(t_ns=1, role="game", pid=3, state="ready", counters={"a": 1}),
-    m.SessionControl(t_ns=1, command="start_trial", trial=2, trial_name="t", seed=4),
-]
 
 
 @pytest.mark.parametrize("msg", SAMPLES, ids=lambda x: type(x).__name__)
