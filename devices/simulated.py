@@ -127,11 +127,12 @@ class Outages:
     def covers_many(self, t_ns: IntArray) -> NDArray[np.bool_]:
         """:meth:`covers` at each of ``t_ns`` (ascending, spanning less than 5 s): the same
         outages are drawn, in the same order, as by the scalar queries."""
-        if not len(t_ns):
-            return np.zeros(0, dtype=bool)
-        last = int(t_ns[-1])
-        self.covers(int(t_ns[0]))
-        self.covers(last)
+        last = int(t_ns[-1]) if len(t_ns) else 0
+        if len(t_ns):
+            self.covers(int(t_ns[0]))
+            self.covers(last)
+        if not self._intervals:
+            return np.zeros(len(t_ns), dtype=bool)
         starts = np.array([iv[0] for iv in self._intervals], dtype=np.int64)
         ends = np.array([iv[1] for iv in self._intervals], dtype=np.int64)
         i = np.searchsorted(starts, t_ns, side="right") - 1

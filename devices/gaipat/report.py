@@ -1,0 +1,44 @@
+"""What an import did: the recordings written and everything skipped, with file and line."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from devices.gaipat.recording import ImportedFigure
+from devices.gaipat.tables import Fault
+
+
+@dataclass
+class ImportReport:
+    dataset: Path
+    out: Path
+    imported: list[ImportedFigure] = field(default_factory=list)
+    skipped: list[Fault] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def participants(self) -> list[str]:
+        return list(dict.fromkeys(f.participant for f in self.imported))
+
+    def _figure_line(self, f: ImportedFigure) -> str:
+        gaze = {k.rsplit("/", 2)[-2]: n for k, n in f.messages.items()}
+        events = ", ".join(f"{k} {n}" for k, n in sorted(f.events.items()))
+        return (
+            f"  {f.path.relative_to(self.out)}: table gaze {gaze.get('fusion', 0)}"
+            f" ({f.gaze_without_data['table']} without gaze), screen gaze {gaze.get('screen', 0)}"
+            f" ({f.gaze_without_data['screen']} without gaze), states {gaze.get('game', 0)}; events: {events}"
+        )
+
+    def lines(self) -> list[str]:
+        no_gaze = sum(sum(f.gaze_without_data.values()) for f in self.imported)
+        head = (
+            f"GAIPAT {self.dataset} -> {self.out}: {len(self.imported)} recordings of"
+            f" {len(self.participants)} participants in {self.seconds:.1f} s;"
+            f" {no_gaze} gaze samples without gaze kept as valid=false; {len(self.skipped)} skipped"
+        )
+        out = [head, "imported:"]
+        out += [self._figure_line(f) for f in self.imported]
+        out.append(f"skipped ({len(self.skipped)}):")
+        out += [f"  {fault}" for fault in self.skipped]
+        return out

@@ -1,0 +1,90 @@
+"""Random bytes and wrong messages on every key of a running session: it completes, its recording is
+intact, and every role counts what it rejected."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from runtime import keys
+from runtime.bus import Bus, BusSettings
+from runtime.clock import SessionClock
+from runtime.messages import MAX_PAYLOAD_BYTES, GameEvent, RoleStatus, encode
+from runtime.recording import read_messages, read_metadata
+from samples import SAMPLES
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow
+
+
+def garbage(rng: random.Random, key_type: str) -> bytes:
+    """A payload that is not a valid message of ``key_type``."""
+    choice = rng.randrange(6)
+    if choice == 0:
+        return rng.randbytes(rng.randrange(0, 200))
+    if choice == 1:
+        return b'{"t_ns": "soon"}'
+    if choice == 2:
+        return b"{" * rng.randrange(1, 50)
+    if choice == 3:
+        return b'{"t_ns": 1, "seq": 0, "' + b"x" * (MAX_PAYLOAD_BYTES + 10) + b'": 1}'
+    wrong = [s for s in SAMPLES if type(s).__name__ != key_type]
+    return encode(rng.choice(wrong))  # a valid message of another type
+
+
+def test_spray_every_key(tmp_path: Path) -> None:
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(tmp_path), "--no-view"],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    rng = random.Random(5)
+    sent = 0
+    statuses: dict[str, RoleStatus] = {}
+    try:
+        deadline = time.monotonic() + 40
+        while not list(tmp_path.rglob("*.mcap")):
+            assert time.monotonic() < deadline and proc.poll() is None
+            time.sleep(0.1)
+        info = json.loads(next(tmp_path.rglob("session.json")).read_text())
+        settings = BusSettings(info["session_id"], tuple(info["connect"]))
+        with Bus(settings, "intruder", SessionClock(info["epoch_ns"], info["time_scale"])) as bus:
+            bus.subscribe(bus.keys.all_status, RoleStatus, lambda s: statuses.__setitem__(s.role, s))
+            targets = [(bus.keys.data(*rs), t) for rs, t in keys.STREAM_TYPES.items()]
+            targets += [(bus.keys.data("nobody", "nothing"), "none"), (bus.keys.control, "SessionControl")]
+            pubs = {key: bus.session.declare_publisher(key) for key, _ in targets}
+            end = time.monotonic() + 5
+            while time.monotonic() < end and proc.poll() is None:
+                key, key_type = rng.choice(targets)
+                pubs[key].put(garbage(rng, key_type))
+                sent += 1
+                time.sleep(0.002)
+            time.sleep(0.5)
+            counted = {
+                role: sum(v for k, v in s.counters.items() if "rejected" in k) for role, s in statuses.items()
+            }
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr[-3000:]
+    assert sent > 500
+    for role in ("recorder", "game", "fusion", "participant"):
+        assert counted.get(role, 0) > 0, (role, counted)
+    (path,) = tmp_path.rglob("*.mcap")
+    msgs = list(read_messages(path))  # every stored message is valid against its schema
+    assert not any(r.key.endswith("nobody/nothing") for r in msgs)
+    assert read_metadata(path)["blockcopy.summary"]["total_gaps"] == "0"
+    events = [r.message for r in msgs if isinstance(r.message, GameEvent)]
+    assert any(e.kind == "trial_complete" and e.complete_cells == 24 for e in events)
