@@ -1,8 +1,9 @@
 """The session clock: one time base, started by the launcher and shared by every process.
 
-Session time is ``(source_ns() - epoch_ns) * time_scale``: at ``time_scale`` N the session runs N
-times faster than real time while every rate stays nominal in session time. The source is injected,
-so tests, replay and the batch simulator control time.
+Session time is ``(source_ns() + offset_ns - epoch_ns) * time_scale``: at ``time_scale`` N the
+session runs N times faster than real time while every rate stays nominal in session time. The
+source is injected, so tests, replay and the batch simulator control time. ``offset_ns`` is this
+host's clock offset from the launcher's host (0 on that host); :mod:`runtime.clocksync` measures it.
 """
 
 from __future__ import annotations
@@ -14,17 +15,23 @@ from dataclasses import dataclass, field
 
 @dataclass
 class SessionClock:
-    """Maps a host clock (``time.time_ns`` by default) to session nanoseconds."""
+    """Maps a host clock (``time.time_ns`` by default) to session nanoseconds.
+
+    ``offset_ns`` is added to the source to read the launcher host's clock: the bus measures and
+    sets it (one int assignment, so other threads see the old or the new value, never a mix).
+    """
 
     epoch_ns: int
     time_scale: float = 1.0
     source_ns: Callable[[], int] = field(default=time.time_ns)
+    offset_ns: int = 0
 
     def now_ns(self) -> int:
-        return int((self.source_ns() - self.epoch_ns) * self.time_scale)
+        return int((self.source_ns() + self.offset_ns - self.epoch_ns) * self.time_scale)
 
     def to_host_ns(self, session_ns: int) -> int:
-        return self.epoch_ns + int(session_ns / self.time_scale)
+        """The local source's reading at session time ``session_ns``."""
+        return self.epoch_ns - self.offset_ns + int(session_ns / self.time_scale)
 
     def sleep_until(self, session_ns: int) -> None:
         """Sleep until the session clock reads ``session_ns`` (returns at once if it has)."""

@@ -55,6 +55,11 @@ class SessionKeys:
     def control(self) -> str:
         return f"{self.prefix}/@control"
 
+    @property
+    def clock(self) -> str:
+        """The launcher's clock queryable: replies with its host time in ns."""
+        return f"{self.prefix}/@clock"
+
     def role_of(self, key: str) -> str:
         """The role chunk of a data or control key of this session."""
         parts = key.split("/")
@@ -93,3 +98,9 @@ STREAM_TYPES: dict[tuple[str, str], str] = {
     INTENT_PLACE: "IntentPrediction",
     LAUNCHER_EVENTS: "SessionEvent",
 }
+
+#: Every role measures its host clock against the launcher's and publishes ``<role>/clock``
+#: (one entry per role, not a wildcard, so a lookup stays one dict access). Mirrors config.ROLE_NAMES.
+CLOCK_STREAM = "clock"
+CLOCK_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant", "predictor")
+STREAM_TYPES.update({(role, CLOCK_STREAM): "ClockOffset" for role in CLOCK_ROLES})

@@ -245,6 +245,21 @@ class SessionEvent(Message, frozen=True, kw_only=True):
     detail: str = ""
 
 
+class ClockOffset(Message, frozen=True, kw_only=True):
+    """One measurement of a role's host clock against the launcher's (``<role>/clock``).
+
+    ``offset_ns`` = launcher host time − this host's time (NTP style, the fastest of a burst of
+    queries), ``rtt_ns`` that query's round trip. From this message on, the role's ``t_ns`` include
+    the offset; ``keys``: the data keys the role publishes, so a reader knows which to correct.
+    """
+
+    role: str
+    host: str
+    offset_ns: int
+    rtt_ns: int
+    keys: list[str] = msgspec.field(default_factory=list)
+
+
 # --- control -----------------------------------------------------------------------------------
 
 
@@ -294,6 +309,7 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         HandleCommand,
         IntentPrediction,
         SessionEvent,
+        ClockOffset,
         RoleStatus,
         SessionControl,
     )

@@ -37,17 +37,33 @@ def _objects(state: TableState, figure: Figure) -> tuple[list[GameObject], int]:
     objects = []
     for b, pose in sorted(state.blocks.items()):
         fp = Footprint.of(pose.corners, figure.frame)
-        objects.append(GameObject(
-            id=block_id(b), kind="stock", block_type=figure.types[b], orientation=fp.orientation,
-            x_mm=fp.x_mm, y_mm=fp.y_mm, size_mm=fp.size_mm, present=not pose.held and b not in resting,
-        ))
+        objects.append(
+            GameObject(
+                id=block_id(b),
+                kind="stock",
+                block_type=figure.types[b],
+                orientation=fp.orientation,
+                x_mm=fp.x_mm,
+                y_mm=fp.y_mm,
+                size_mm=fp.size_mm,
+                present=not pose.held and b not in resting,
+            )
+        )
     complete = {cell.step for cell in resting.values()}
     for cell in figure.cells:
         fp = cell.footprint
-        objects.append(GameObject(
-            id=cell.id, kind="cell", block_type=cell.block_type, orientation=fp.orientation,
-            x_mm=fp.x_mm, y_mm=fp.y_mm, size_mm=fp.size_mm, complete=cell.step in complete,
-        ))
+        objects.append(
+            GameObject(
+                id=cell.id,
+                kind="cell",
+                block_type=cell.block_type,
+                orientation=fp.orientation,
+                x_mm=fp.x_mm,
+                y_mm=fp.y_mm,
+                size_mm=fp.size_mm,
+                complete=cell.step in complete,
+            )
+        )
     return objects, len(complete)
 
 
@@ -71,10 +87,18 @@ class StateConverter:
             held = HeldPiece(block_type=self.figure.types[b], orientation=fp.orientation, from_id=block_id(b))
         objects, complete = _objects(state, self.figure)
         msg = GameState(
-            t_ns=self.clock(state.t_ms), seq=self.seq, trial=self.figure.index, running=True,
-            objects=objects, held=held, gripper="closed" if held else "open",
-            gripper_progress=1.0 if held else 0.0, tip_x_mm=None, tip_y_mm=None,
-            placed=complete, to_place=len(self.figure.cells),
+            t_ns=self.clock(state.t_ms),
+            seq=self.seq,
+            trial=self.figure.index,
+            running=True,
+            objects=objects,
+            held=held,
+            gripper="closed" if held else "open",
+            gripper_progress=1.0 if held else 0.0,
+            tip_x_mm=None,
+            tip_y_mm=None,
+            placed=complete,
+            to_place=len(self.figure.cells),
         )
         self.seq += 1
         return msg
@@ -118,9 +142,15 @@ class EventConverter:
         if b is not None and state is not None and b in state.blocks:
             orientation = Footprint.of(state.blocks[b].corners, self.figure.frame).orientation
         msg = GameEvent(
-            t_ns=self.clock(ev.t_ms), seq=self.seq, trial=self.figure.index, kind=kind, object_id=object_id,
-            block_type=None if b is None else self.figure.types[b], orientation=orientation,
-            placed=self.placed, complete_cells=complete,
+            t_ns=self.clock(ev.t_ms),
+            seq=self.seq,
+            trial=self.figure.index,
+            kind=kind,
+            object_id=object_id,
+            block_type=None if b is None else self.figure.types[b],
+            orientation=orientation,
+            placed=self.placed,
+            complete_cells=complete,
         )
         self.seq += 1
         return msg

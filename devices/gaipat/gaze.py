@@ -14,16 +14,30 @@ from devices.gaipat.records import GazeSample
 from runtime.messages import ScreenGaze
 
 
-def gaze_messages(samples: Iterable[GazeSample], frame: PlaneFrame, clock: Callable[[int], int]) -> list[ScreenGaze]:
+def gaze_messages(
+    samples: Iterable[GazeSample], frame: PlaneFrame, clock: Callable[[int], int]
+) -> list[ScreenGaze]:
     """One message per sample, ``seq`` from 0; ``source_seq`` is the same (the row's index)."""
     out = []
     for seq, s in enumerate(samples):
         t_ns = clock(s.t_ms)
         if s.x is None or s.y is None:
-            out.append(ScreenGaze(t_ns=t_ns, seq=seq, x_mm=None, y_mm=None, valid=False, on_screen=False,
-                                  source_seq=seq))
+            out.append(
+                ScreenGaze(
+                    t_ns=t_ns, seq=seq, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=seq
+                )
+            )
             continue
         x_mm, y_mm = frame.to_mm(s.x, s.y)
-        out.append(ScreenGaze(t_ns=t_ns, seq=seq, x_mm=x_mm, y_mm=y_mm, valid=True,
-                              on_screen=frame.contains(x_mm, y_mm), source_seq=seq))
+        out.append(
+            ScreenGaze(
+                t_ns=t_ns,
+                seq=seq,
+                x_mm=x_mm,
+                y_mm=y_mm,
+                valid=True,
+                on_screen=frame.contains(x_mm, y_mm),
+                source_seq=seq,
+            )
+        )
     return out

@@ -85,13 +85,17 @@ def load_setup(dataset: Path) -> Setup:
         figure = path.stem[len(INSTRUCTIONS_PREFIX) :]
         if table.faults or not table.rows:
             faults += table.faults or [Fault(path, 0, "no steps")]
-            faults.append(Fault(path, 0, f"figure {figure!r} cannot be imported: its instructions are incomplete"))
+            faults.append(
+                Fault(path, 0, f"figure {figure!r} cannot be imported: its instructions are incomplete")
+            )
             continue
         instructions[figure] = tuple(table.records)
     if not instructions:
         raise LayoutError(f"{setup_dir}: no readable {INSTRUCTIONS_PREFIX}<figure>.csv")
     order = _figure_order(setup_dir / "participants.csv", set(instructions))
-    people = read_table(setup_dir / "participants.csv", ["id", "setup", "position"], ParticipantInfo.parser(list(order)))
+    people = read_table(
+        setup_dir / "participants.csv", ["id", "setup", "position"], ParticipantInfo.parser(list(order))
+    )
     faults += people.faults
     return Setup(
         root=dataset,
@@ -110,7 +114,9 @@ def _id_key(name: str) -> tuple[int, str]:
 
 def _figure_fault(fig: FigureDir, setup: Setup) -> Fault | None:
     if fig.figure not in setup.instructions:
-        return Fault(fig.path, 0, f"unknown figure {fig.figure!r}: no setup/{INSTRUCTIONS_PREFIX}{fig.figure}.csv")
+        return Fault(
+            fig.path, 0, f"unknown figure {fig.figure!r}: no setup/{INSTRUCTIONS_PREFIX}{fig.figure}.csv"
+        )
     missing = [f"table/{n}" for n in TABLE_FILES if not fig.table(n).is_file()]
     missing += [f"screen/{n}" for n in SCREEN_FILES if not fig.screen(n).is_file()]
     if missing:
@@ -119,7 +125,10 @@ def _figure_fault(fig: FigureDir, setup: Setup) -> Fault | None:
 
 
 def _participant_figures(folder: Path, setup: Setup) -> tuple[list[FigureDir], list[Fault]]:
-    subdirs = sorted(p for p in folder.iterdir() if p.is_dir())
+    order = {name: i for i, name in enumerate(setup.figure_order)}
+    subdirs = sorted(
+        (p for p in folder.iterdir() if p.is_dir()), key=lambda p: (order.get(p.name, len(order)), p.name)
+    )
     if not subdirs:
         return [], [Fault(folder, 0, "participant folder without data (no figure folders)")]
     figures: list[FigureDir] = []
@@ -136,7 +145,9 @@ def _participant_figures(folder: Path, setup: Setup) -> tuple[list[FigureDir], l
     if info is not None:
         for figure, recorded in info.recorded.items():
             if recorded and figure not in present:
-                faults.append(Fault(folder / figure, 0, "missing figure: recorded per setup/participants.csv"))
+                faults.append(
+                    Fault(folder / figure, 0, "missing figure: recorded per setup/participants.csv")
+                )
     return figures, faults
 
 
@@ -155,9 +166,17 @@ def discover(setup: Setup, wanted: list[str] | None = None) -> tuple[list[Figure
         figures += found
         faults += missed
     if wanted is None:
-        absent = [p for p, info in setup.participants.items() if any(info.recorded.values()) and p not in folders]
+        absent = [
+            p for p, info in setup.participants.items() if any(info.recorded.values()) and p not in folders
+        ]
         if absent:
             ids = ", ".join(sorted(absent, key=_id_key))
-            faults.append(Fault(root, 0, f"{len(absent)} participants with recorded figures in "
-                                         f"setup/participants.csv have no folder here: {ids}"))
+            faults.append(
+                Fault(
+                    root,
+                    0,
+                    f"{len(absent)} participants with recorded figures in "
+                    f"setup/participants.csv have no folder here: {ids}",
+                )
+            )
     return figures, faults

@@ -52,15 +52,29 @@ def metadata(fig: FigureDir, setup: Setup, figure: Figure, clock: FigureClock) -
     table_tracker, screen_tracker = TRACKERS.get(kind, ("unknown", "unknown"))
     steps = [{"step": c.step, "block": c.block, "cell": c.id, "level": c.level} for c in figure.cells]
     meta = {
-        "study": "gaipat", "source": "gaipat", "dataset": str(setup.root.resolve()), "license": "LGPL-2.1",
-        "participant": fig.participant, "session": session_id(fig.participant),
-        "trial": str(figure.index), "trial_name": fig.figure, "figure": fig.figure, "seed": "0",
-        "practice": "false", "setup": kind, "posture": info.position if info else "unknown",
-        "tracker": table_tracker, "screen_tracker": screen_tracker,
-        "time_scale": "1", "epoch_ns": str(clock.epoch_ns),
-        "table_width_mm": f"{figure.frame.width_mm:g}", "table_height_mm": f"{figure.frame.height_mm:g}",
-        "screen_width_mm": f"{SCREEN.width_mm:g}", "screen_height_mm": f"{SCREEN.height_mm:g}",
-        "place_tolerance_mm": f"{PLACE_TOLERANCE_MM:g}", "steps": json.dumps(steps),
+        "study": "gaipat",
+        "source": "gaipat",
+        "dataset": str(setup.root.resolve()),
+        "license": "LGPL-2.1",
+        "participant": fig.participant,
+        "session": session_id(fig.participant),
+        "trial": str(figure.index),
+        "trial_name": fig.figure,
+        "figure": fig.figure,
+        "seed": "0",
+        "practice": "false",
+        "setup": kind,
+        "posture": info.position if info else "unknown",
+        "tracker": table_tracker,
+        "screen_tracker": screen_tracker,
+        "time_scale": "1",
+        "epoch_ns": str(clock.epoch_ns),
+        "table_width_mm": f"{figure.frame.width_mm:g}",
+        "table_height_mm": f"{figure.frame.height_mm:g}",
+        "screen_width_mm": f"{SCREEN.width_mm:g}",
+        "screen_height_mm": f"{SCREEN.height_mm:g}",
+        "place_tolerance_mm": f"{PLACE_TOLERANCE_MM:g}",
+        "steps": json.dumps(steps),
     }
     if info:
         meta.update({f"calibration_{k}": v for k, v in info.calibration.items()})
@@ -82,7 +96,9 @@ def _events(
     return events, faults + skipped
 
 
-def write_figure(fig: FigureDir, setup: Setup, data: FigureData, figure: Figure, out: Path) -> tuple[ImportedFigure, list[Fault]]:
+def write_figure(
+    fig: FigureDir, setup: Setup, data: FigureData, figure: Figure, out: Path
+) -> tuple[ImportedFigure, list[Fault]]:
     """Convert and write; the file appears under its name only once complete."""
     assert data.epoch_ms is not None
     clock = FigureClock(data.epoch_ms)
@@ -113,5 +129,5 @@ def write_figure(fig: FigureDir, setup: Setup, data: FigureData, figure: Figure,
         "table": sum(1 for s in data.table_gaze.records if s.x is None),
         "screen": sum(1 for s in data.screen_gaze.records if s.x is None),
     }
-    counts = {key: len(msgs) for key, msgs in streams}
+    counts = {key.split("/", 2)[2]: len(msgs) for key, msgs in streams}
     return ImportedFigure(fig.participant, fig.figure, path, counts, kinds, no_gaze), faults

@@ -153,7 +153,9 @@ class ParticipantInfo:
     @classmethod
     def parser(cls, figures: list[str]) -> Callable[[Row], ParticipantInfo]:
         def parse(row: Row) -> ParticipantInfo:
-            calibration = {k: row.text(k) for k in ("pupil", "fovio", "tobii") if k in row.index}
+            calibration: dict[str, str] = {
+                k: row.text(k) for k in ("pupil", "fovio", "tobii") if k in row.index
+            }
             recorded = {f: row.text(f) == "1" for f in figures if f in row.index}
             return cls(row.text("id"), row.text("setup"), row.text("position"), calibration, recorded)
 

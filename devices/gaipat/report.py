@@ -22,12 +22,13 @@ class ImportReport:
         return list(dict.fromkeys(f.participant for f in self.imported))
 
     def _figure_line(self, f: ImportedFigure) -> str:
-        gaze = {k.rsplit("/", 2)[-2]: n for k, n in f.messages.items()}
-        events = ", ".join(f"{k} {n}" for k, n in sorted(f.events.items()))
+        n = f.messages
+        events = ", ".join(f"{k} {c}" for k, c in sorted(f.events.items()))
         return (
-            f"  {f.path.relative_to(self.out)}: table gaze {gaze.get('fusion', 0)}"
-            f" ({f.gaze_without_data['table']} without gaze), screen gaze {gaze.get('screen', 0)}"
-            f" ({f.gaze_without_data['screen']} without gaze), states {gaze.get('game', 0)}; events: {events}"
+            f"  {f.path.relative_to(self.out)}: table gaze {n.get('fusion/gaze', 0)}"
+            f" ({f.gaze_without_data['table']} without gaze), screen gaze {n.get('screen/gaze', 0)}"
+            f" ({f.gaze_without_data['screen']} without gaze), states {n.get('game/state', 0)};"
+            f" events: {events}"
         )
 
     def lines(self) -> list[str]:

@@ -48,19 +48,27 @@ class FigureData:
     @property
     def epoch_ms(self) -> int | None:
         """The earliest timestamp of any file."""
-        firsts = [t.rows[0][1].t_ms for t in (self.events, self.states, self.table_gaze, self.screen_gaze) if t.rows]
+        firsts = [
+            t.rows[0][1].t_ms for t in (self.events, self.states, self.table_gaze, self.screen_gaze) if t.rows
+        ]
         return min(firsts) if firsts else None
 
 
 def read_figure(fig: FigureDir, setup: Setup) -> FigureData:
     block_cols = [f"{b}_{c}" for b in sorted(setup.blocks) for c in ("x0", "level", "holding|held")]
     return FigureData(
-        events=drop_backwards(read_table(fig.table("events.csv"), ["timestamp", "event", "block_id|block"],
-                                         TableEvent.from_row)),
-        table_gaze=drop_backwards(read_table(fig.table("gazepoints.csv"), ["timestamp", "x", "y"],
-                                             GazeSample.from_row)),
-        states=drop_backwards(read_table(fig.table("states.csv"), ["timestamp", *block_cols],
-                                         TableState.parser(sorted(setup.blocks)))),
-        screen_gaze=drop_backwards(read_table(fig.screen("gazepoints.csv"), ["timestamp", "x", "y"],
-                                              GazeSample.from_row)),
+        events=drop_backwards(
+            read_table(fig.table("events.csv"), ["timestamp", "event", "block_id|block"], TableEvent.from_row)
+        ),
+        table_gaze=drop_backwards(
+            read_table(fig.table("gazepoints.csv"), ["timestamp", "x", "y"], GazeSample.from_row)
+        ),
+        states=drop_backwards(
+            read_table(
+                fig.table("states.csv"), ["timestamp", *block_cols], TableState.parser(sorted(setup.blocks))
+            )
+        ),
+        screen_gaze=drop_backwards(
+            read_table(fig.screen("gazepoints.csv"), ["timestamp", "x", "y"], GazeSample.from_row)
+        ),
     )

@@ -105,13 +105,20 @@ class Figure:
 
     @classmethod
     def build(
-        cls, name: str, index: int, steps: Iterable[Instruction], blocks: dict[int, BlockInfo], frame: PlaneFrame
+        cls,
+        name: str,
+        index: int,
+        steps: Iterable[Instruction],
+        blocks: dict[int, BlockInfo],
+        frame: PlaneFrame,
     ) -> Figure:
         types = {b: block_type(info) for b, info in blocks.items()}
         cells = []
         for step in steps:
             if step.block not in blocks:
-                raise LayoutError(f"figure {name!r} step {step.step}: block {step.block} is not in blocks.csv")
+                raise LayoutError(
+                    f"figure {name!r} step {step.step}: block {step.block} is not in blocks.csv"
+                )
             fp = Footprint.of(step.destination, frame)
             cells.append(Cell(step.step, step.block, step.destination_level, fp, types[step.block]))
         return cls(name, index, tuple(cells), blocks, types, frame)
