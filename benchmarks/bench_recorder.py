@@ -21,7 +21,7 @@ from pathlib import Path
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
 from runtime.messages import RigidBodyPose
-from runtime.recording import read_metadata
+from runtime.recording import RecordingError, read_metadata
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -81,8 +81,14 @@ def run_step(rate: int, seconds: float) -> tuple[int, int, int, float]:
                 time.sleep(0.001)
             achieved = sent / (time.monotonic() - t0)
         proc.wait(timeout=duration + 60)
+        if proc.returncode != 0 and proc.stderr is not None:
+            print("  session failed: " + proc.stderr.read()[-1500:], flush=True)
         (path,) = out.rglob("*.mcap")
-        summary = json.loads(read_metadata(path)["blockcopy.summary"]["channels"])
+        try:
+            summary = json.loads(read_metadata(path)["blockcopy.summary"]["channels"])
+        except (RecordingError, KeyError) as err:
+            print(f"  the recording was not finished: {err}", flush=True)
+            return sent, 0, 0, achieved
         pose = summary.get("bc/" + info["session_id"] + "/optitrack/pose", {"messages": 0, "gaps": 0})
         return sent, pose["messages"], pose["gaps"], achieved
 

@@ -257,12 +257,38 @@ class SimulatedMocap:
         tip_world = to_world_m_many(self.screen, tip_track.at_many(t_ns))
         return rotations, tip_world - matvec(rotations, self.robot.tip_m)
 
+    def prepare_many(self, t_ns: IntArray) -> MocapBlock:
+        """What :meth:`sample` at each of ``t_ns`` does not take from the tip track: the body's
+        rotations and the marker noise (drawn now, in order, as one call per sample would)."""
+        rotations = self.rotations_many(t_ns)
+        noise = self._rng.normal(0.0, self._noise_m, size=(len(t_ns), 3))
+        return MocapBlock(
+            np.asarray(t_ns, dtype=np.int64), matrix_to_quat_many(rotations),
+            matvec(rotations, self.robot.tip_m), noise,
+        )
+
+    def positions_many(self, block: MocapBlock, tip_track: PointTrackMany, start: int = 0) -> Array:
+        """The reported positions (m) of ``block``'s samples from index ``start`` on, with the tip
+        where ``tip_track`` has it: may be called again when the track has changed."""
+        tip_world = to_world_m_many(self.screen, tip_track.at_many(block.t_ns[start:]))
+        return np.asarray(tip_world - block.tip_offsets_m[start:] + block.noise_m[start:])
+
     def sample_many(self, tip_track: PointTrackMany, t_ns: IntArray) -> tuple[Array, Array, NDArray[np.bool_]]:
         """:meth:`sample` at each of ``t_ns`` (in order, drawing the same noise as one call per
         sample): ``(positions_m (n, 3), orientations_xyzw (n, 4), valid (n,))``."""
-        rotations, translations = self.true_poses_many(tip_track, t_ns)
-        noise = self._rng.normal(0.0, self._noise_m, size=(len(t_ns), 3))
-        return translations + noise, matrix_to_quat_many(rotations), np.ones(len(t_ns), dtype=bool)
+        block = self.prepare_many(t_ns)
+        return self.positions_many(block, tip_track), block.orientations_xyzw, np.ones(len(t_ns), dtype=bool)
+
+
+@dataclass(frozen=True)
+class MocapBlock:
+    """Samples of :class:`SimulatedMocap` prepared ahead: their times, reported orientations, the
+    tip's offset from the body origin (``rotation @ tip_m``) and the marker noise."""
+
+    t_ns: IntArray
+    orientations_xyzw: Array
+    tip_offsets_m: Array
+    noise_m: Array
 
 
 class SimulatedEyeTracker:

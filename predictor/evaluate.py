@@ -24,8 +24,8 @@ from predictor.scoring import EpisodeGrid, row_scores
 
 log = logging.getLogger(__name__)
 
-#: Rows scored per batch of shifts (bounds memory: a place batch is ~ BATCH_ROWS x 302 floats).
-BATCH_ROWS = 40_000
+#: Feature values per batch of shifts (bounds memory to ~50 MB of float64 rows per batch).
+BATCH_FLOATS = 6_000_000
 #: Episodes per fold whose prediction profiles are kept for plotting.
 N_EXAMPLES = 1
 
@@ -91,7 +91,8 @@ def score_sweep(
     correct = {n: np.zeros((n_shifts, len(grid.label_pos)), dtype=bool) for n in models}
     object_correct = np.zeros(len(test_rows), dtype=bool)
     n = len(test_rows)
-    batch = max(1, BATCH_ROWS // max(n, 1))
+    width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
+    batch = max(1, BATCH_FLOATS // max(n * width, 1))
     profiled = "svm" if "svm" in models else next(iter(models))
     example_eps: list[int] = (
         [int(e) for e in np.unique(rows.episode[test_rows])[:N_EXAMPLES]] if examples is not None else []

@@ -91,5 +91,6 @@ GAP_FILLERS: dict[str, Callable[[FloatArray], FloatArray]] = {
 
 def vap(d_mm: FloatArray, sigma_mm: float) -> FloatArray:
     """The visual attention profile exp(-d²/2σ²); NaN (no gaze) is zero attention."""
-    p = np.exp(-np.square(d_mm) / (2.0 * sigma_mm * sigma_mm))
-    return np.nan_to_num(p, nan=0.0)
+    p = np.exp(np.square(d_mm) * (-0.5 / (sigma_mm * sigma_mm)))
+    np.copyto(p, 0.0, where=np.isnan(p))
+    return p

@@ -22,6 +22,11 @@ from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
 
+#: Samples queued between zenoh's callback and the writer (about half a second at 40,000/s).
+INBOX_SIZE = 20_000
+#: The longest the writer works through the queue before it looks at controls and stop again.
+DRAIN_SLICE_S = 0.05
+
 
 def trial_file(session_dir: Path, index: int, name: str) -> Path:
     """``NN-name.mcap``; if that exists (a restarted recorder), the next ``NN-name.segK.mcap``:
@@ -129,7 +134,10 @@ class Recorder:
 
 
 def main(ctx: RoleContext) -> int:
-    inbox: queue.SimpleQueue[tuple[str, bytes, int]] = queue.SimpleQueue()
+    # Bounded: when the writer falls behind, the zenoh callback blocks, which pushes back through
+    # the transport to the publishers (congestion control BLOCK) instead of growing without limit
+    # and losing the backlog if the recorder is stopped.
+    inbox: queue.Queue[tuple[str, bytes, int]] = queue.Queue(maxsize=INBOX_SIZE)
     recorder = Recorder(ctx)
     meter = RateMeter(ctx.info.time_scale)
     ctx.session_dir.mkdir(parents=True, exist_ok=True)
@@ -161,13 +169,14 @@ def main(ctx: RoleContext) -> int:
 
 
 def drain(
-    inbox: queue.SimpleQueue[tuple[str, bytes, int]],
+    inbox: queue.Queue[tuple[str, bytes, int]],
     recorder: Recorder,
     meter: RateMeter,
     bus: Bus,
     timeout_s: float = 0.0,
 ) -> None:
     """Write everything queued; with ``timeout_s``, first wait that long for something to arrive."""
+    deadline = time.monotonic() + DRAIN_SLICE_S
     try:
         item = inbox.get(timeout=timeout_s) if timeout_s else inbox.get_nowait()
         while True:
@@ -179,6 +188,8 @@ def drain(
                 bus.count("between_trials")
             else:
                 bus.fault(f"rejected_{fault}", f"recorder: rejected a {fault} sample on {key}")
+            if time.monotonic() > deadline:  # back to the main loop: controls, stop, liveness
+                break
             item = inbox.get_nowait()
     except queue.Empty:
         pass

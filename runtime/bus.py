@@ -4,7 +4,9 @@ Every role opens a :class:`Bus` (a context manager). It declares the role's live
 publishes a heartbeat with the role's counters on ``@status`` (liveliness alone cannot show a hung
 process: zenoh's own threads keep answering), stamps every published message with its ``seq``, and
 decodes and validates every received payload against its message type: a bad one is counted,
-logged at a limited rate, and never reaches the handler.
+logged at a limited rate, and never reaches the handler. It also keeps its host's clock on the
+launcher's (:mod:`runtime.clocksync`), and joins a secured bus as a client
+(:mod:`runtime.security`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import contextlib
 import json
 import logging
 import os
+import socket
 import threading
 import time
 from collections import defaultdict
@@ -24,8 +27,10 @@ import msgspec
 import zenoh
 
 from runtime.clock import SessionClock
-from runtime.keys import SessionKeys
-from runtime.messages import Message, MessageError, RoleStatus, decode, encode
+from runtime.clocksync import ClockSample, ClockSync, serve_clock
+from runtime.keys import CLOCK_STREAM, SessionKeys
+from runtime.messages import ClockOffset, Message, MessageError, RoleStatus, decode, encode
+from runtime.security import ClientSecurity
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +57,15 @@ class BusSettings:
     session_id: str
     connect: tuple[str, ...]
     multicast_scouting: bool = False
+    #: On a secured bus the role is a zenoh client of the router (see :mod:`runtime.security`).
+    security: ClientSecurity | None = None
+
+    def zenoh_config(self) -> zenoh.Config:
+        if self.security is None:
+            return zenoh_config("peer", ["tcp/127.0.0.1:0"], list(self.connect), self.multicast_scouting)
+        conf = zenoh_config("client", [], list(self.connect), self.multicast_scouting)
+        self.security.apply(conf)
+        return conf
 
 
 class RateLimitedLog:
@@ -78,6 +92,7 @@ class Publisher(Generic[M]):
 
     def __init__(self, bus: Bus, key: str, cls: type[M], block: bool = True):
         self.key, self.cls, self._bus, self._seq = key, cls, bus, 0
+        bus.published_keys.add(key)
         self._lock = threading.Lock()
         cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         self._pub = bus.session.declare_publisher(
@@ -100,7 +115,12 @@ class Publisher(Generic[M]):
 
 
 class Bus:
-    """A role's zenoh session; use as a context manager."""
+    """A role's zenoh session; use as a context manager.
+
+    ``serve_clock``: answer clock queries (the launcher, the host of the epoch); every other bus
+    measures its offset from that clock at start and every few seconds, applies it to ``clock``
+    and publishes it on ``<role>/clock``.
+    """
 
     def __init__(
         self,
@@ -108,8 +128,12 @@ class Bus:
         role: str,
         clock: SessionClock,
         loop_age_s: Callable[[], float] | None = None,
+        serve_clock: bool = False,
     ):
         self.settings, self.role, self.clock = settings, role, clock
+        self.serve_clock = serve_clock
+        self.published_keys: set[str] = set()
+        self._clock_sync: ClockSync | None = None
         self._loop_age_s = loop_age_s
         self.keys = SessionKeys(settings.session_id)
         self.counters: dict[str, int] = defaultdict(int)
@@ -125,10 +149,7 @@ class Bus:
 
     # --- lifetime ---
     def __enter__(self) -> Bus:
-        conf = zenoh_config(
-            "peer", ["tcp/127.0.0.1:0"], list(self.settings.connect), self.settings.multicast_scouting
-        )
-        self._session = zenoh.open(conf)
+        self._session = zenoh.open(self.settings.zenoh_config())
         self._token = self.session.liveliness().declare_token(self.keys.alive(self.role))
         self._status_pub = self.session.declare_publisher(
             self.keys.status(self.role), congestion_control=zenoh.CongestionControl.DROP
@@ -136,6 +157,12 @@ class Bus:
         self._status_seq = 0
         self._heartbeat = threading.Thread(target=self._beat, name=f"{self.role}-heartbeat", daemon=True)
         self._heartbeat.start()
+        if self.serve_clock:
+            self._declared.append(serve_clock(self.session, self.keys.clock, self.clock))
+        else:
+            self._clock_pub = self.publisher(self.role, CLOCK_STREAM, ClockOffset)
+            self._clock_sync = ClockSync(self.session, self.keys.clock, self.clock, self._on_clock_sample)
+            self._clock_sync.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -145,6 +172,8 @@ class Bus:
         if self._session is None:
             return
         self._stop.set()
+        if self._clock_sync is not None:
+            self._clock_sync.close()
         if self._heartbeat is not None:
             self._heartbeat.join(timeout=2)
         self.send_status()
@@ -193,6 +222,20 @@ class Bus:
         self._status_seq += 1
         with contextlib.suppress(zenoh.ZError):
             self._status_pub.put(encode(msg))
+
+    def _on_clock_sample(self, sample: ClockSample, previous_offset_ns: int) -> None:
+        self.count("clock_syncs")
+        self._clock_pub.publish(
+            ClockOffset(
+                t_ns=self.clock.now_ns(),
+                role=self.role,
+                host=socket.gethostname(),
+                offset_ns=sample.offset_ns,
+                previous_offset_ns=previous_offset_ns,
+                rtt_ns=sample.rtt_ns,
+                keys=sorted(self.published_keys),
+            )
+        )
 
     def _beat(self) -> None:
         while not self._stop.wait(HEARTBEAT_S):

@@ -22,6 +22,7 @@ from runtime.schema import (
     parse_yaml,
     to_plain,
 )
+from runtime.security import SecuritySection
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -267,6 +268,9 @@ class BusSection:
     )
     connect: list[str] = field(default_factory=list, metadata=doc("more endpoints to connect to"))
     multicast_scouting: bool = field(default=False, metadata=doc("zenoh multicast discovery"))
+    security: SecuritySection | None = field(
+        default=None, metadata=doc("TLS, authentication and access control (docs/deployment.md)")
+    )
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from runtime.clock import SessionClock
 from runtime.config import SessionConfig
 from runtime.messages import GameEvent, GameState, RoleStatus, SessionControl, SessionEvent
 from runtime.role import SessionInfo
+from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
 
 log = logging.getLogger(__name__)
@@ -266,8 +267,12 @@ class Launcher:
         previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             self.spawn("router")
-            settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting)
-            with Bus(settings, "launcher", self.clock) as bus, StatusView(self.board, self.view_enabled):
+            security = client_security(self.config.bus.security, "launcher")
+            settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting, security)
+            with (
+                Bus(settings, "launcher", self.clock, serve_clock=True) as bus,
+                StatusView(self.board, self.view_enabled),
+            ):
                 self.control = bus.publisher_at(bus.keys.control, SessionControl)
                 self.session_events = bus.publisher(*keys.LAUNCHER_EVENTS, SessionEvent)
                 bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)

@@ -250,12 +250,14 @@ class ClockOffset(Message, frozen=True, kw_only=True):
 
     ``offset_ns`` = launcher host time − this host's time (NTP style, the fastest of a burst of
     queries), ``rtt_ns`` that query's round trip. From this message on, the role's ``t_ns`` include
-    the offset; ``keys``: the data keys the role publishes, so a reader knows which to correct.
+    ``offset_ns``; before it, ``previous_offset_ns``. ``keys``: the data keys the role publishes, so
+    a reader knows which to correct.
     """
 
     role: str
     host: str
     offset_ns: int
+    previous_offset_ns: int
     rtt_ns: int
     keys: list[str] = msgspec.field(default_factory=list)
 

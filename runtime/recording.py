@@ -173,18 +173,22 @@ class RecordedMessage:
     sequence: int
 
 
-def read_messages(path: Path | str, keys: Iterable[str] | None = None) -> Iterator[RecordedMessage]:
-    """Every message of a recording in log-time order, decoded and validated.
+def read_messages(
+    path: Path | str, keys: Iterable[str] | None = None, log_time_order: bool = True
+) -> Iterator[RecordedMessage]:
+    """Every message of a recording in log-time order (or, with ``log_time_order=False``, in the
+    order the recorder wrote them), decoded and validated.
 
     ``keys``: only these topics. Raises :class:`RecordingError` for a file that is not MCAP or a
-    message that does not match its schema.
+    message that does not match its schema. :func:`runtime.clockcorrect.read_corrected` reads a
+    recording with every role's times on the launcher's clock.
     """
     wanted = set(keys) if keys is not None else None
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
             for schema, channel, m in reader.iter_messages(
-                topics=list(wanted) if wanted is not None else None, log_time_order=True
+                topics=list(wanted) if wanted is not None else None, log_time_order=log_time_order
             ):
                 if schema is None or not schema.name.startswith(SCHEMA_PREFIX):
                     continue
@@ -223,3 +227,8 @@ def find_recordings(paths: Iterable[Path | str]) -> list[Path]:
         else:
             raise RecordingError(f"{p}: no such file or directory")
     return found
+
+
+def trial_file_name(index: int, name: str) -> str:
+    """The file name of trial ``index`` (from 0) called ``name`` in its session directory."""
+    return f"{index:02d}-{name}.mcap"
