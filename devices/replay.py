@@ -273,6 +273,7 @@ def replay_stream(ctx: RoleContext, bus: Bus, role_stream: tuple[str, str], cls:
     starts = TrialStarts(ctx, bus, track.start_source == "game" and ctx.config.roles.game is not None)
     player = Player(ctx, track, publisher)
     log.info("%s: %d samples from %s (start: %s)", role, len(track.samples), path, track.start_source)
+    ctx.stop.is_set()  # reading the file took a while: the main loop is live again from here
     bus.set_state("ready", f"replaying {len(track.samples)} samples of {path.name}")
     control: SessionControl | None = None
     while not ctx.stop.is_set():

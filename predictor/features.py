@@ -52,8 +52,10 @@ class _WindowTransformer(TransformerMixin, BaseEstimator):
         return self
 
     def profile(self, d_mm: FloatArray) -> FloatArray:
-        """The VAP of distance windows (..., W) after gap filling."""
-        return vap(GAP_FILLERS[self.gap_fill](d_mm), self.sigma_mm)
+        """The VAP of distance windows (..., W) after gap filling, in float32 (ample for values in
+        [0, 1]; half the memory traffic of float64, and the vectorised float32 exp)."""
+        d32 = np.asarray(d_mm, dtype=np.float32)
+        return vap(GAP_FILLERS[self.gap_fill](d32), np.float32(self.sigma_mm))
 
 
 def split_pick(X: FloatArray, window: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -84,7 +86,7 @@ class PickProfile(_WindowTransformer):
     """Pick rows to ``[VAP piece, VAP best matching open cell]`` (2 W features)."""
 
     def transform(self, X: Any) -> FloatArray:
-        own, partners, _ = split_pick(np.asarray(X, dtype=np.float64), self.window)
+        own, partners, _ = split_pick(np.asarray(X, dtype=np.float32), self.window)
         return np.hstack([self.profile(own), best_partner(self.profile(partners))])
 
 
@@ -92,5 +94,5 @@ class PlaceProfile(_WindowTransformer):
     """Place rows to ``[VAP cell, matches, complete]`` (W + 2 features)."""
 
     def transform(self, X: Any) -> FloatArray:
-        own, ctx = split_place(np.asarray(X, dtype=np.float64), self.window)
+        own, ctx = split_place(np.asarray(X, dtype=np.float32), self.window)
         return np.hstack([self.profile(own), ctx])

@@ -75,7 +75,7 @@ class _Baseline(ClassifierMixin, BaseEstimator):
         return self
 
     def own(self, X: Any) -> FloatArray:
-        X = np.asarray(X, dtype=np.float64)
+        X = np.asarray(X, dtype=np.float32)
         w = round(self.window_s * self.rate_hz)
         return split_pick(X, w)[0] if self.action == "pick" else split_place(X, w)[0]
 

@@ -39,7 +39,7 @@ class RowSet:
         extra = self.extra if rows is None else self.extra[rows]
         end = seg.shape[2] - shift
         win = seg[:, :, end - self.window : end].reshape(len(seg), -1)
-        return np.hstack([win.astype(np.float64), extra])
+        return np.hstack([win, extra.astype(np.float32)])
 
     def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
         """Row indices of the given episodes (sorted, so episodes stay contiguous)."""

@@ -90,7 +90,9 @@ GAP_FILLERS: dict[str, Callable[[FloatArray], FloatArray]] = {
 
 
 def vap(d_mm: FloatArray, sigma_mm: float) -> FloatArray:
-    """The visual attention profile exp(-d²/2σ²); NaN (no gaze) is zero attention."""
-    p = np.exp(np.square(d_mm) * (-0.5 / (sigma_mm * sigma_mm)))
+    """The visual attention profile exp(-d²/2σ²) in ``d_mm``'s dtype; NaN (no gaze) is zero attention."""
+    p = np.square(d_mm)
+    p *= -0.5 / (sigma_mm * sigma_mm)
+    np.exp(p, out=p)
     np.copyto(p, 0.0, where=np.isnan(p))
     return p

@@ -37,7 +37,7 @@ class PickSummary(_WindowTransformer):
     """Pick rows to summaries of the piece's and the best matching cell's profiles, and the partner count."""
 
     def transform(self, X: Any) -> FloatArray:
-        own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float64), self.window)
+        own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float32), self.window)
         p_own = self.profile(own)
         p_best = best_partner(self.profile(partners))
         return np.hstack(
@@ -49,5 +49,5 @@ class PlaceSummary(_WindowTransformer):
     """Place rows to summaries of the cell's profile, and matches / complete."""
 
     def transform(self, X: Any) -> FloatArray:
-        own, ctx = split_place(np.asarray(X, dtype=np.float64), self.window)
+        own, ctx = split_place(np.asarray(X, dtype=np.float32), self.window)
         return np.hstack([summarise(self.profile(own), self.rate_hz), ctx])

@@ -82,6 +82,7 @@ PARTICIPANT_HANDLE = ("participant", "handle")
 INTENT_PICK = ("intent", "pick")
 INTENT_PLACE = ("intent", "place")
 LAUNCHER_EVENTS = ("launcher", "events")
+SCREEN_GAZE = ("screen", "gaze")  # imported datasets: gaze on an instruction screen beside the task
 
 STREAM_TYPES: dict[tuple[str, str], str] = {
     OPTITRACK_POSE: "RigidBodyPose",
@@ -97,6 +98,7 @@ STREAM_TYPES: dict[tuple[str, str], str] = {
     INTENT_PICK: "IntentPrediction",
     INTENT_PLACE: "IntentPrediction",
     LAUNCHER_EVENTS: "SessionEvent",
+    SCREEN_GAZE: "ScreenGaze",
 }
 
 #: Every role measures its host clock against the launcher's and publishes ``<role>/clock``

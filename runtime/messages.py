@@ -116,8 +116,10 @@ GripperState: TypeAlias = Literal["open", "closing", "closed", "opening"]
 class GameObject(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """A stock piece or a pattern cell as drawn on the screen.
 
-    ``block_type`` is 0..3; ``orientation`` counts quarter turns clockwise, 0..3. A stock slot that
-    is empty has ``present`` false.
+    ``block_type`` is 0..3 in the block-copy game (other sources may use more types: imported GAIPAT
+    recordings use 0..7); ``orientation`` counts quarter turns clockwise, 0..3. A stock slot that
+    is empty has ``present`` false. ``stock`` objects are what can be picked, ``cell`` objects where
+    pieces go.
     """
 
     id: str

@@ -61,11 +61,13 @@ def test_skewed_role_is_measured_and_its_samples_corrected(tmp_path: Path) -> No
     clock_key = keys.SessionKeys("clk").data("optitrack", keys.CLOCK_STREAM)
     received: list[tuple[str, bytes, int]] = []
     try:
-        with Bus(BusSettings("clk", info.connect), "launcher", clock, serve_clock=False) as bus:
+        with Bus(BusSettings("clk", info.connect), "observer", clock) as bus:
             bus.subscribe_raw(bus.keys.all_data, lambda k, p: received.append((k, p, clock.now_ns())))
             deadline = time.monotonic() + 15
             while sum(k == pose_key for k, _, _ in received) < 60:  # 0.5 s of frames, unsynced
-                assert time.monotonic() < deadline and role.poll() is None, (tmp_path / "optitrack.log").read_text()
+                assert time.monotonic() < deadline and role.poll() is None, (
+                    tmp_path / "optitrack.log"
+                ).read_text()
                 time.sleep(0.05)
             server = serve_clock(bus.session, bus.keys.clock, clock)
             deadline = time.monotonic() + 5
@@ -101,6 +103,6 @@ def test_skewed_role_is_measured_and_its_samples_corrected(tmp_path: Path) -> No
     fixed = [r for r in read_corrected(recording) if r.key == pose_key]
     assert len(fixed) == len(raw)
     lag_ns = [r.log_time_ns - r.message.t_ns for r in fixed]
-    bad = [(i, x) for i, x in enumerate(lag_ns) if abs(x) > 60_000_000]
-    assert not bad, (bad, synced_at, [i for i, t, r in raw][:3], len(raw))
+    late = [x for x in lag_ns if abs(x) > 60_000_000]
+    assert not late, f"{len(late)} of {len(lag_ns)} samples still off after the correction: {late[:5]}"
     assert statistics.median(lag_ns) == pytest.approx(0, abs=40_000_000)

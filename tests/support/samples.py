@@ -58,6 +58,7 @@ SAMPLES: list[m.Message] = [
         compute_ns=1000,
     ),
     m.SessionEvent(t_ns=1, kind="role_restarted", role="game", exit_code=-9, restarts=1),
+    m.ClockOffset(t_ns=1, role="game", host="h", offset_ns=-5, previous_offset_ns=0, rtt_ns=7, keys=["k"]),
     m.RoleStatus(t_ns=1, role="game", pid=3, state="ready", counters={"a": 1}),
     m.SessionControl(t_ns=1, command="start_trial", trial=2, trial_name="t", seed=4),
 ]

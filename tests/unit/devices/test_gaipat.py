@@ -10,7 +10,7 @@ from devices.gaipat.clock import FigureClock
 from devices.gaipat.errors import LayoutError
 from devices.gaipat.frame import table_frame
 from devices.gaipat.game import EventConverter, StateConverter, StateLookup
-from devices.gaipat.importer import import_gaipat
+from devices.gaipat.importer import import_gaipat, import_gaipat_main
 from devices.gaipat.layout import discover, load_setup
 from devices.gaipat.records import GazeSample, TableEvent, TableEventKind, TableState
 from devices.gaipat.source import drop_backwards
@@ -362,3 +362,12 @@ def test_a_block_held_over_its_destination_does_not_complete_it(tmp_path: Path) 
     state = StateConverter(figure, FigureClock(0)).convert(regrasp)
     assert not {o.id: o for o in state.objects}["cell/1"].complete
     assert state.placed == 1
+
+
+def test_exit_status_says_whether_anything_was_imported(tmp_path: Path) -> None:
+    assert import_gaipat_main(tmp_path / "nowhere", tmp_path / "out0", None) == 2
+    root = make_dataset(tmp_path / "data")
+    assert import_gaipat_main(root, tmp_path / "out1", ["p9"]) == 1
+    assert import_gaipat_main(root, tmp_path / "out2", None) == 0
+    summary = (tmp_path / "out2" / "import-summary.txt").read_text()
+    assert "p1/00-fig.mcap" in summary and "gazepoints.csv:4" in summary

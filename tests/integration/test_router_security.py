@@ -1,0 +1,142 @@
+"""The secured bus on loopback: TLS, user/password authentication and per-role access control.
+
+The router runs in this process with the router role's own config (:func:`runtime.router.router_config`);
+the roles are real client sessions opened by :class:`Bus`. Certificates come from ``openssl``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from runtime.bus import Bus, BusSettings
+from runtime.clock import SessionClock
+from runtime.config import SessionConfig, load_config_text
+from runtime.launcher import free_port
+from runtime.role import SessionInfo
+from runtime.router import router_config
+from runtime.security import PUBLISHERS, ClientSecurity, Credentials, client_security
+
+pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI")
+
+SERVER_EXT = (
+    "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth\n"
+)
+
+
+def openssl(*args: str, cwd: Path) -> None:
+    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True)
+
+
+def make_pki(d: Path) -> None:
+    """A test CA and the router's certificate for localhost, as docs/deployment.md makes them."""
+    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=test CA",
+            "-keyout", "ca-key.pem", "-out", "ca.pem", cwd=d)  # fmt: skip
+    openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=localhost",
+            "-keyout", "router-key.pem", "-out", "router.csr", cwd=d)  # fmt: skip
+    (d / "router.ext").write_text(SERVER_EXT)
+    openssl("x509", "-req", "-in", "router.csr", "-CA", "ca.pem", "-CAkey", "ca-key.pem", "-CAcreateserial",
+            "-days", "1", "-extfile", "router.ext", "-out", "router.pem", cwd=d)  # fmt: skip
+    (d / "creds").mkdir()
+    users = {role: f"secret-{role}" for role in PUBLISHERS}
+    (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in users.items()))
+    for u, p in users.items():
+        (d / "creds" / f"{u}.cred").write_text(f"{u}:{p}\n")
+
+
+def secured_config(d: Path, port: int) -> SessionConfig:
+    return load_config_text(
+        f"""
+bus:
+  listen: tls/localhost:{port}
+  security:
+    tls: {{ca: {d}/ca.pem, cert: {d}/router.pem, key: {d}/router-key.pem}}
+    auth: {{credentials_dir: {d}/creds, dictionary_file: {d}/users.txt}}
+    acl: true
+""",
+        "test",
+    )
+
+
+@pytest.fixture(scope="module")
+def bus_setup(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[SessionConfig, str]]:
+    d = tmp_path_factory.mktemp("pki")
+    make_pki(d)  # subprocesses first: never fork after opening a zenoh session
+    port = free_port()
+    config = secured_config(d, port)
+    endpoint = f"tls/localhost:{port}"
+    info = SessionInfo("sec", time.time_ns(), 1.0, (endpoint,), str(d), config.to_json())
+    with zenoh.open(router_config(info, config)):
+        yield config, endpoint
+
+
+def settings(endpoint: str, security: ClientSecurity | None) -> BusSettings:
+    return BusSettings("sec", (endpoint,), security=security)
+
+
+def clock() -> SessionClock:
+    return SessionClock(time.time_ns())
+
+
+@pytest.mark.parametrize("who", ["no credentials", "wrong password", "no TLS"])
+def test_unauthenticated_peer_cannot_connect(bus_setup: tuple[SessionConfig, str], who: str) -> None:
+    config, endpoint = bus_setup
+    assert config.bus.security is not None and config.bus.security.tls is not None
+    ca = config.bus.security.tls.ca
+    security = {
+        "no credentials": ClientSecurity(ca, None),
+        "wrong password": ClientSecurity(ca, Credentials("optitrack", "guess")),
+        "no TLS": client_security(config.bus.security, "optitrack"),
+    }[who]
+    if who == "no TLS":
+        endpoint = endpoint.replace("tls/", "tcp/")
+    with pytest.raises(zenoh.ZError), Bus(settings(endpoint, security), "optitrack", clock()):
+        pass
+
+
+def test_each_role_publishes_only_its_own_keys(bus_setup: tuple[SessionConfig, str]) -> None:
+    config, endpoint = bus_setup
+    sec = config.bus.security
+    received: list[tuple[str, bytes]] = []
+    with Bus(settings(endpoint, client_security(sec, "recorder")), "recorder", clock()) as recorder:
+        keys = recorder.keys
+        for key in (keys.all_data, keys.all_status, keys.control):
+            recorder.subscribe_raw(key, lambda k, p: received.append((k, p)))
+        with (
+            Bus(settings(endpoint, client_security(sec, "optitrack")), "optitrack", clock()) as optitrack,
+            Bus(settings(endpoint, client_security(sec, "eyetracker")), "eyetracker", clock()) as eyetracker,
+        ):
+            assert recorder.wait_for_role("optitrack", 5.0)  # liveliness passes the access control
+            time.sleep(0.2)
+            for _ in range(5):
+                optitrack.session.put(keys.data("optitrack", "pose"), b"own")
+                optitrack.session.put(keys.data("eyetracker", "gaze"), b"forged")
+                optitrack.session.put(keys.status("eyetracker"), b"forged")
+                optitrack.session.put(keys.control, b"forged")
+                eyetracker.session.put(keys.data("eyetracker", "gaze"), b"own")
+            time.sleep(0.5)
+    assert received.count((keys.data("optitrack", "pose"), b"own")) == 5
+    assert received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
+    assert not [r for r in received if r[1] == b"forged"]
+    assert any(k == keys.status("optitrack") for k, _ in received)  # its own heartbeat
+
+
+def test_clock_syncs_across_the_secured_bus(bus_setup: tuple[SessionConfig, str]) -> None:
+    config, endpoint = bus_setup
+    sec = config.bus.security
+    launcher_clock = clock()
+    skewed = SessionClock(launcher_clock.epoch_ns, 1.0, lambda: time.time_ns() + 250_000_000)
+    with (
+        Bus(
+            settings(endpoint, client_security(sec, "launcher")), "launcher", launcher_clock, serve_clock=True
+        ),
+        Bus(settings(endpoint, client_security(sec, "game")), "game", skewed) as game,
+    ):
+        assert game.counters["clock_syncs"] == 1
+    assert skewed.offset_ns == pytest.approx(-250_000_000, abs=5_000_000)
