@@ -70,9 +70,8 @@ M = TypeVar("M", bound=Message)
 POLL_S = 0.05
 #: Real seconds to wait for the game's ``trial_start`` after ``start_trial`` before using the command.
 GAME_START_WAIT_S = 2.0
-#: Session seconds after the recording's last sample before a replayed trial that did not complete
-#: is abandoned (``session.trial_timeout_s`` of a replay session).
-TRIAL_MARGIN_S = 30.0
+#: Session seconds a replayed trial lasts beyond the recording's last device sample.
+END_MARGIN_S = 0.05
 
 StartSource = Literal["game", "launcher", "first_sample"]
 
@@ -349,8 +348,7 @@ def replay_config(
         session_id=session_id,
         time_scale=speed,
         trials=[recorded_trial(path)],
-        trial_timeout_s=span_s + TRIAL_MARGIN_S,
-        duration_s=None if config.roles.game is not None else max(span_s, 0.001),
+        duration_s=span_s + END_MARGIN_S,
     )
     bus = replace(config.bus, connect=list(connect or []))
     built = replace(config, session=session, bus=bus, roles=replay_roles(config.roles, path, topics))

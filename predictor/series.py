@@ -11,7 +11,7 @@ never pre-empted by the resampler.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal, TypeAlias
+from typing import Any, Literal, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 GapFill: TypeAlias = Literal["zero", "hold", "interpolate"]
 GAP_FILLS: tuple[GapFill, ...] = ("zero", "hold", "interpolate")
 
-FloatArray: TypeAlias = NDArray[np.float64]
+#: Float arrays: float64, or float32 where memory traffic matters (profiles, distance segments).
+FloatArray: TypeAlias = NDArray[np.floating[Any]]
 
 
 def grid_ns(start_ns: int, end_ns: int, rate_hz: float) -> NDArray[np.int64]:
@@ -89,7 +90,7 @@ GAP_FILLERS: dict[str, Callable[[FloatArray], FloatArray]] = {
 }
 
 
-def vap(d_mm: FloatArray, sigma_mm: float) -> FloatArray:
+def vap(d_mm: FloatArray, sigma_mm: float | np.floating[Any]) -> FloatArray:
     """The visual attention profile exp(-d²/2σ²) in ``d_mm``'s dtype; NaN (no gaze) is zero attention."""
     p = np.square(d_mm)
     p *= -0.5 / (sigma_mm * sigma_mm)

@@ -6,8 +6,10 @@ from the launcher's host (:mod:`runtime.clocksync`), and publishes each measurem
 its first one: with no offset at all) are off by the difference. Reading a recording, each role's
 ``t_ns`` is moved to the launcher's clock: ``t + (offset(t) - applied) * time_scale``, where
 ``applied`` is the offset the role used then (known from the order the recorder wrote the
-messages in and, next to a measurement, from the sample's lag) and ``offset(t)`` interpolates the role's measurements linearly (constant outside
-them). The recorder's own receive times (``log_time_ns``) are corrected the same way.
+messages in and, next to a measurement, from the sample's lag) and ``offset(t)`` interpolates
+the role's measurements linearly (constant outside them). The recorder's own receive times
+(``log_time_ns``) are corrected the same way. Only ``t_ns`` moves: other session times a message
+carries (``at_ns``, segment bounds) keep what their producer stamped.
 """
 
 from __future__ import annotations

@@ -103,7 +103,14 @@ class ClockSync:
         self._thread.start()
 
     def sync_once(self) -> bool:
-        sample = measure(self._session, self._key, self._clock.source_ns)
+        samples = []
+        for _ in range(BURST):
+            if self._stop.is_set():  # closing: do not wait out the queries' timeouts
+                return False
+            sample = query_once(self._session, self._key, self._clock.source_ns)
+            if sample is not None:
+                samples.append(sample)
+        sample = best_sample(samples)
         if sample is None:
             self.failures += 1
             return False
@@ -124,4 +131,4 @@ class ClockSync:
     def close(self) -> None:
         self._stop.set()
         if self._thread.is_alive():
-            self._thread.join(timeout=2 * QUERY_TIMEOUT_S * BURST)
+            self._thread.join(timeout=2 * QUERY_TIMEOUT_S)

@@ -24,8 +24,9 @@ from runtime.recording import RecordedMessage, read_messages, read_metadata
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 
-#: A short trial: 2 × 4 cells of which 4 are placed (about 40 s of session time).
-SHORT_TRIAL = ["game.rows=2", "game.cols=4", "game.pre_completed=4"]
+#: A short trial: 2 × 4 cells of which 4 are placed (about 40 s of session time). The replays
+#: inherit the generous hang timeout: this test shares a 2-core machine with other sessions.
+SHORT_TRIAL = ["game.rows=2", "game.cols=4", "game.pre_completed=4", "session.hang_timeout_s=10"]
 SPEEDS = (20.0, 5.0)
 DEVICE_STREAMS = ("optitrack/pose", "eyetracker/gaze", "handle/events")
 
@@ -137,14 +138,22 @@ def test_the_game_plays_the_same_trial(recordings: dict[float | str, Trial], spe
 def test_fusion_computes_the_same_points(
     recordings: dict[float | str, Trial], speed: float, stream: str
 ) -> None:
-    """Every fused sample of the replay equals the original's at the same time (the original may
-    have more: fused from device samples taken before its recorder opened the file)."""
+    """One fused sample per replayed device sample, equal to the original's at the same time.
+
+    The original has a few more, fused from device samples taken before its recorder opened the
+    file; gaze samples from before the first recorded pose were fused with such unrecorded poses,
+    so they are not compared. Fusion holds a gaze sample until the pose at its time has arrived:
+    the gaze samples after the recording's last pose may still be held when the trial ends."""
     original, replay = recordings["original"], recordings[speed]
     want, got = original.relative(stream), replay.relative(stream)
+    poses = original.relative("optitrack/pose")
     device = original.relative("optitrack/pose" if stream == "fusion/tip" else "eyetracker/gaze")
-    assert set(device) - set(got) <= {max(device)}  # one per device sample (the last may miss end_trial)
+    assert set(got) <= set(device)
+    assert {t for t in device if t <= max(poses)} <= set(got)
     differ = []
     for t, msg in got.items():
+        if t < min(poses):
+            continue
         assert isinstance(msg, TipPosition | ScreenGaze)
         ref = want.get(t)
         if ref is None:

@@ -41,7 +41,7 @@ def test_pick_profile_takes_the_most_attended_partner() -> None:
     row = np.concatenate([own, near_late, near_long, far, [3.0]])[None, :]
     out = PickProfile().fit(row).transform(row)
     assert out.shape == (1, 2 * W)
-    np.testing.assert_allclose(out[0, W:], vap(near_long, 60.0))
+    np.testing.assert_allclose(out[0, W:], vap(near_long, 60.0), rtol=1e-5, atol=1e-7)
     no_partner = np.concatenate([own, np.full(3 * W, np.nan), [0.0]])[None, :]
     np.testing.assert_allclose(PickProfile().fit(no_partner).transform(no_partner)[0, W:], 0.0)
 
