@@ -70,8 +70,9 @@ M = TypeVar("M", bound=Message)
 POLL_S = 0.05
 #: Real seconds to wait for the game's ``trial_start`` after ``start_trial`` before using the command.
 GAME_START_WAIT_S = 2.0
-#: Session seconds a replayed trial lasts beyond the recording's last device sample.
-END_MARGIN_S = 0.05
+#: Real seconds a replayed trial lasts beyond the recording's last device sample, so that the roles
+#: downstream (fusion, game, recorder) finish with the last samples before the trial ends.
+END_MARGIN_REAL_S = 1.0
 
 StartSource = Literal["game", "launcher", "first_sample"]
 
@@ -348,7 +349,7 @@ def replay_config(
         session_id=session_id,
         time_scale=speed,
         trials=[recorded_trial(path)],
-        duration_s=span_s + END_MARGIN_S,
+        duration_s=span_s + END_MARGIN_REAL_S * speed,
     )
     bus = replace(config.bus, connect=list(connect or []))
     built = replace(config, session=session, bus=bus, roles=replay_roles(config.roles, path, topics))

@@ -51,6 +51,18 @@ def lazy(module: str, function: str, **arg_names: str) -> Callable[[argparse.Nam
     return call
 
 
+def cmd_join(args: argparse.Namespace) -> int:
+    from runtime.role import ROLE_MODULES, run
+
+    if args.role not in ROLE_MODULES:
+        print(
+            f"blockcopy: unknown role {args.role!r}; roles: {', '.join(sorted(ROLE_MODULES))}",
+            file=sys.stderr,
+        )
+        return EXIT_CONFIG
+    return run(args.role, args.session_json)
+
+
 def cmd_recover(args: argparse.Namespace) -> int:
     from recorder.recover import RecoveryError, recover
 
@@ -86,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("file", type=Path)
     check.add_argument("--set", action="append", metavar="KEY=VALUE")
     check.set_defaults(func=cmd_config_check)
+
+    join = sub.add_parser("join", help="run one role of a session started on another PC")
+    join.add_argument("role")
+    join.add_argument("session_json", type=Path, help="the session.json the launcher wrote")
+    join.set_defaults(func=cmd_join)
 
     recover = sub.add_parser("recover", help="turn a crashed recording into a valid MCAP file")
     recover.add_argument("files", type=Path, nargs="+")

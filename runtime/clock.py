@@ -71,12 +71,12 @@ class Ticker:
         return self._start_ns + round(self._k * self._period_ns)
 
     #: A process later than this (session time) skips the missed ticks instead of catching up.
-    MAX_CATCH_UP_NS = 1_000_000_000
+    MAX_CATCH_UP_NS = 5_000_000_000
 
     def wait(self) -> int:
         """Sleep until the next tick; return its session time. A process that fell behind (the OS
         did not run it in time) catches up tick by tick, so the count stays nominal; one that
-        stalled for over a second of session time skips the missed ticks instead."""
+        stalled for over five seconds of session time skips the missed ticks instead."""
         now = self._clock.now_ns()
         if now - self.next_ns > self.MAX_CATCH_UP_NS:
             self._k = int((now - self._start_ns) / self._period_ns)

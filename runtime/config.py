@@ -177,6 +177,10 @@ class Supervision:
     backoff_s: float = field(
         default=0.5, metadata=doc("real seconds before a restart, doubled each time", ge=0, le=60)
     )
+    launch: Literal["local", "remote"] = field(
+        default="local",
+        metadata=doc("local: the launcher starts it; remote: `blockcopy join` starts it on another PC"),
+    )
 
 
 @dataclass(frozen=True)

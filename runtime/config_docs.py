@@ -65,8 +65,10 @@ def rows(cls: Any, prefix: str) -> list[str]:
             [tp] if dataclasses.is_dataclass(tp) else []
         )
         if inner:
-            if type(None) in get_args(tp):
+            if type(None) in get_args(tp) and prefix == "roles.":
                 out.append(f"| `{key}` | section | absent | | present (even empty): run the {f.name} role |")
+            elif type(None) in get_args(tp):
+                out.append(f"| `{key}` | section | absent | | optional section |")
             out.extend(rows(inner[0], key + "."))
             continue
         doc = f.metadata.get("doc", "")

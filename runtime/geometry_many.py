@@ -60,16 +60,36 @@ def matrix_to_quat_many(m: Array) -> Array:
         a = m[mask]
         if k == 0:
             s = 2.0 * np.sqrt(a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2] + 1.0)
-            q = (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s, 0.25 * s
+            q = (
+                (a[:, 2, 1] - a[:, 1, 2]) / s,
+                (a[:, 0, 2] - a[:, 2, 0]) / s,
+                (a[:, 1, 0] - a[:, 0, 1]) / s,
+                0.25 * s,
+            )
         elif k == 1:
             s = 2.0 * np.sqrt(1.0 + a[:, 0, 0] - a[:, 1, 1] - a[:, 2, 2])
-            q = 0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 2, 1] - a[:, 1, 2]) / s
+            q = (
+                0.25 * s,
+                (a[:, 0, 1] + a[:, 1, 0]) / s,
+                (a[:, 0, 2] + a[:, 2, 0]) / s,
+                (a[:, 2, 1] - a[:, 1, 2]) / s,
+            )
         elif k == 2:
             s = 2.0 * np.sqrt(1.0 + a[:, 1, 1] - a[:, 0, 0] - a[:, 2, 2])
-            q = (a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s, (a[:, 1, 2] + a[:, 2, 1]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s
+            q = (
+                (a[:, 0, 1] + a[:, 1, 0]) / s,
+                0.25 * s,
+                (a[:, 1, 2] + a[:, 2, 1]) / s,
+                (a[:, 0, 2] - a[:, 2, 0]) / s,
+            )
         else:
             s = 2.0 * np.sqrt(1.0 + a[:, 2, 2] - a[:, 0, 0] - a[:, 1, 1])
-            q = (a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s, (a[:, 1, 0] - a[:, 0, 1]) / s
+            q = (
+                (a[:, 0, 2] + a[:, 2, 0]) / s,
+                (a[:, 1, 2] + a[:, 2, 1]) / s,
+                0.25 * s,
+                (a[:, 1, 0] - a[:, 0, 1]) / s,
+            )
         out[mask] = np.stack(q, axis=-1)
     out = normalise(out)
     out[out[:, 3] < 0] *= -1.0
@@ -88,10 +108,7 @@ def to_world_m_many(screen: Screen, screen_mm: Array) -> Array:
     """``(n, 3)`` screen-mm points (z in front of the screen) in the motion-capture frame."""
     s = screen_mm / 1000.0
     return np.asarray(
-        screen.origin_m
-        + s[:, 0:1] * screen.x_axis
-        + s[:, 1:2] * screen.y_axis
-        + s[:, 2:3] * screen.normal
+        screen.origin_m + s[:, 0:1] * screen.x_axis + s[:, 1:2] * screen.y_axis + s[:, 2:3] * screen.normal
     )
 
 

@@ -138,6 +138,12 @@ class Launcher:
         checking in, for longer than ``session.hang_timeout_s``), and apply their restart policy."""
         now = time.monotonic()
         hang_s = self.config.session.hang_timeout_s
+        for role, seen in list(self.board.seen_at.items()):
+            if role not in self.procs and role in self.board.roles and now - seen > max(hang_s, 2.0):
+                msg = f"remote role {role} has sent no heartbeat for {now - seen:.1f} s"
+                self.publish_event("role_hung", role, None, msg)
+                self.failures.append(msg)
+                raise SessionFailed(msg)
         for role, p in list(self.procs.items()):
             code = p.popen.poll()
             if code is not None:
@@ -308,11 +314,20 @@ class Launcher:
     def start_roles(self) -> None:
         timeout = self.config.session.startup_timeout_s
         roles = self.config.roles.enabled()
+        remote = [r for r in roles if self.config.roles.supervision(r).launch == "remote"]
+        for role in remote:
+            info = self.session_dir / "session.json"
+            print(
+                f"waiting for {role}: on its PC run  blockcopy join {role} {info}",
+                file=sys.stderr,
+                flush=True,
+            )
         if "recorder" in roles:
-            self.spawn("recorder")
+            if "recorder" not in remote:
+                self.spawn("recorder")
             self.wait_until(lambda: self.board.state_of("recorder") == "ready", timeout, "the recorder")
         for role in roles:
-            if role != "recorder":
+            if role != "recorder" and role not in remote:
                 self.spawn(role)
         self.wait_until(
             lambda: all(self.board.state_of(r) in ("ready", "running") for r in roles),

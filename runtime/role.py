@@ -28,6 +28,7 @@ from runtime.clock import SessionClock
 from runtime.config import SessionConfig, load_config_json
 from runtime.keys import SessionKeys
 from runtime.messages import SessionControl
+from runtime.security import client_security
 
 #: role name → module with ``main(ctx: RoleContext) -> int``.
 ROLE_MODULES = {
@@ -113,7 +114,8 @@ class RoleContext:
         return Path(self.info.session_dir)
 
     def bus_settings(self) -> BusSettings:
-        return BusSettings(self.info.session_id, self.info.connect, self.info.multicast_scouting)
+        security = client_security(self.config.bus.security, self.role)
+        return BusSettings(self.info.session_id, self.info.connect, self.info.multicast_scouting, security)
 
     @contextmanager
     def open_bus(self, listen_control: bool = True) -> Iterator[Bus]:

@@ -136,16 +136,26 @@ def participant_config(
 def check_config(config: SessionConfig) -> None:
     """Raise :class:`SimulationError` unless every role of ``config`` can be simulated in batch."""
     r = config.roles
-    missing = [n for n in ("game", "optitrack", "eyetracker", "handle", "fusion", "participant") if getattr(r, n) is None]
+    missing = [
+        n
+        for n in ("game", "optitrack", "eyetracker", "handle", "fusion", "participant")
+        if getattr(r, n) is None
+    ]
     if missing:
         raise SimulationError(f"{config.source}: roles {missing} are needed for a batch simulation")
     assert r.optitrack is not None and r.eyetracker is not None and r.handle is not None
-    backends = {"optitrack": r.optitrack.backend, "eyetracker": r.eyetracker.backend, "handle": r.handle.backend}
+    backends = {
+        "optitrack": r.optitrack.backend,
+        "eyetracker": r.eyetracker.backend,
+        "handle": r.handle.backend,
+    }
     wrong = {k: v for k, v in backends.items() if v != "simulated"}
     if wrong:
         raise SimulationError(f"{config.source}: backends {wrong}: a batch simulation needs 'simulated'")
     if r.optitrack.transport != "direct":
-        raise SimulationError(f"{config.source}: roles.optitrack.transport {r.optitrack.transport!r}: needs 'direct'")
+        raise SimulationError(
+            f"{config.source}: roles.optitrack.transport {r.optitrack.transport!r}: needs 'direct'"
+        )
     if r.predictor is not None:
         raise SimulationError(f"{config.source}: roles.predictor cannot run in a batch simulation; remove it")
 
@@ -237,8 +247,11 @@ class BatchSession:
         traits = load_population(r.participant.profile).draw_for(seed)
         screen, robot = screen_geometry(config), robot_geometry(config)
         self.participant = SimulatedParticipant(
-            traits, seed=seed, screen_width_mm=config.screen.width_mm,
-            screen_height_mm=config.screen.height_mm, eye_position_mm=r.participant.eye_position_mm,
+            traits,
+            seed=seed,
+            screen_width_mm=config.screen.width_mm,
+            screen_height_mm=config.screen.height_mm,
+            eye_position_mm=r.participant.eye_position_mm,
         )
         self.tip_track, self.gaze_track = TipTrack(), GazeTrack()  # what the device processes rebuild
         self.mocap = SimulatedMocap(screen, robot, seed=1000 + seed)
@@ -349,7 +362,9 @@ class BatchSession:
         positions = block.positions[start:end].tolist()
         quats = block.samples.orientations_xyzw[start:end].tolist()
         tips = block.tips[start:end].tolist()
-        self._poses.append((block.samples.t_ns[start:end], block.rotations[start:end], block.positions[start:end]))
+        self._poses.append(
+            (block.samples.t_ns[start:end], block.rotations[start:end], block.positions[start:end])
+        )
         first = self._next_seq(keys.OPTITRACK_POSE, end - start)
         tip_first = self._next_seq(keys.FUSION_TIP, end - start)
         pose_key, tip_key = self._key(keys.OPTITRACK_POSE), self._key(keys.FUSION_TIP)
@@ -358,9 +373,16 @@ class BatchSession:
             seq = first + i
             if self._writer is not None:
                 pose = RigidBodyPose(
-                    t_ns=t, seq=seq, device_t_ns=t + offset, frame_number=seq, body_id=self.body_id,
-                    body_name=self.body_name, position_m=tuple(positions[i]),
-                    orientation_xyzw=tuple(quats[i]), mean_error_m=0.0002, valid=True,
+                    t_ns=t,
+                    seq=seq,
+                    device_t_ns=t + offset,
+                    frame_number=seq,
+                    body_id=self.body_id,
+                    body_name=self.body_name,
+                    position_m=tuple(positions[i]),
+                    orientation_xyzw=tuple(quats[i]),
+                    mean_error_m=0.0002,
+                    valid=True,
                 )
                 self._queue(pose_key, pose)
             x, y, z = tips[i]
@@ -375,7 +397,9 @@ class BatchSession:
         if not len(ts) or not self._poses:
             return
         rotations, translations = self.eye_mocap.true_poses_many(self.tip_track, ts)
-        origins, directions, valid, pupil = self.tracker.sample_many(self.gaze_track, rotations, translations, ts)
+        origins, directions, valid, pupil = self.tracker.sample_many(
+            self.gaze_track, rotations, translations, ts
+        )
         pose_t = np.concatenate([p[0] for p in self._poses])
         pose_r = np.concatenate([p[1] for p in self._poses])
         pose_p = np.concatenate([p[2] for p in self._poses])
@@ -396,20 +420,39 @@ class BatchSession:
             seq = ray_first + i
             if valid[i]:
                 ray = GazeRay(
-                    t_ns=t, seq=seq, device_t_ns=t + offset, origin_mm=tuple(origins[i].tolist()),
-                    direction=tuple(directions[i].tolist()), valid=True, pupil_mm=float(pupil[i]),
+                    t_ns=t,
+                    seq=seq,
+                    device_t_ns=t + offset,
+                    origin_mm=tuple(origins[i].tolist()),
+                    direction=tuple(directions[i].tolist()),
+                    valid=True,
+                    pupil_mm=float(pupil[i]),
                 )
             else:
-                ray = GazeRay(t_ns=t, seq=seq, device_t_ns=t + offset, origin_mm=None, direction=None, valid=False)
+                ray = GazeRay(
+                    t_ns=t, seq=seq, device_t_ns=t + offset, origin_mm=None, direction=None, valid=False
+                )
             if hit[i]:
                 x, y = points[i].tolist()
                 gaze = ScreenGaze(
-                    t_ns=t, seq=gaze_first + i, x_mm=x, y_mm=y, valid=True, on_screen=bool(on[i]),
-                    eye_distance_mm=float(distance[i]), source_seq=seq,
+                    t_ns=t,
+                    seq=gaze_first + i,
+                    x_mm=x,
+                    y_mm=y,
+                    valid=True,
+                    on_screen=bool(on[i]),
+                    eye_distance_mm=float(distance[i]),
+                    source_seq=seq,
                 )
             else:
                 gaze = ScreenGaze(
-                    t_ns=t, seq=gaze_first + i, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=seq
+                    t_ns=t,
+                    seq=gaze_first + i,
+                    x_mm=None,
+                    y_mm=None,
+                    valid=False,
+                    on_screen=False,
+                    source_seq=seq,
                 )
             self._queue(ray_key, ray)
             self._queue(gaze_key, gaze)
@@ -470,8 +513,14 @@ class BatchSession:
         messages = sum(s.messages for s in writer.stats.values())
         completed = self._complete_ns is not None
         self.report(
-            TrialDone(self.config.session.participant, trial.name, str(writer.path),
-                      (end_ns - start_ns) / 1e9, messages, completed)
+            TrialDone(
+                self.config.session.participant,
+                trial.name,
+                str(writer.path),
+                (end_ns - start_ns) / 1e9,
+                messages,
+                completed,
+            )
         )
 
     def run(self) -> list[Path]:
@@ -502,7 +551,12 @@ class BatchSession:
                     stage, due_ns, start_ns = "run", t + timeout_ns, t
                 elif stage == "run":
                     self.failures.append(f"{trial.name}: not complete after {timeout_ns / S:.0f} s")
-                    log.warning("%s %s: abandoned after %.0f s", self.config.session.participant, trial.name, timeout_ns / S)
+                    log.warning(
+                        "%s %s: abandoned after %.0f s",
+                        self.config.session.participant,
+                        trial.name,
+                        timeout_ns / S,
+                    )
                     stage, due_ns = "end", t
                 if stage == "end" and t >= due_ns:
                     self.runner.end_trial()
@@ -556,7 +610,9 @@ def run_session(job: SessionJob, report: Callable[[TrialDone], None] | None = No
     return SessionResult([str(p) for p in files], session.failures)
 
 
-def study_jobs(base: SessionConfig, participants: int, trials: int, seed: int, practice: bool, out: Path) -> list[SessionJob]:
+def study_jobs(
+    base: SessionConfig, participants: int, trials: int, seed: int, practice: bool, out: Path
+) -> list[SessionJob]:
     """Every participant's session of a study."""
     check_config(base)
     return [
@@ -565,7 +621,9 @@ def study_jobs(base: SessionConfig, participants: int, trials: int, seed: int, p
     ]
 
 
-def run_study(jobs: list[SessionJob], workers: int, report: Callable[[TrialDone], None]) -> list[SessionResult]:
+def run_study(
+    jobs: list[SessionJob], workers: int, report: Callable[[TrialDone], None]
+) -> list[SessionResult]:
     """Run ``jobs`` on ``workers`` processes (1: in this process), calling ``report`` per trial."""
     if workers <= 1 or len(jobs) <= 1:
         return [run_session(job, report) for job in jobs]
@@ -605,7 +663,9 @@ def simulate_main(
 
     console = Console(stderr=True)
     if participants < 1 or trials < 1 or seed < 0:
-        console.print(f"simulate: need participants >= 1, trials >= 1, seed >= 0; got {participants}, {trials}, {seed}")
+        console.print(
+            f"simulate: need participants >= 1, trials >= 1, seed >= 0; got {participants}, {trials}, {seed}"
+        )
         return 2
     try:
         jobs = study_jobs(base_config(config), participants, trials, seed, practice, out)
@@ -616,7 +676,13 @@ def simulate_main(
     total = participants * (trials + (1 if practice else 0))
     done: list[TrialDone] = []
     t0 = time.perf_counter()
-    columns = (TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TextColumn("trials"), TimeElapsedColumn())
+    columns = (
+        TextColumn("simulating"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("trials"),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console) as bar:
         task = bar.add_task("trials", total=total)
 

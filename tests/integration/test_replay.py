@@ -142,14 +142,12 @@ def test_fusion_computes_the_same_points(
 
     The original has a few more, fused from device samples taken before its recorder opened the
     file; gaze samples from before the first recorded pose were fused with such unrecorded poses,
-    so they are not compared. Fusion holds a gaze sample until the pose at its time has arrived:
-    the gaze samples after the recording's last pose may still be held when the trial ends."""
+    so they are not compared."""
     original, replay = recordings["original"], recordings[speed]
     want, got = original.relative(stream), replay.relative(stream)
     poses = original.relative("optitrack/pose")
     device = original.relative("optitrack/pose" if stream == "fusion/tip" else "eyetracker/gaze")
-    assert set(got) <= set(device)
-    assert {t for t in device if t <= max(poses)} <= set(got)
+    assert set(got) == set(device)
     differ = []
     for t, msg in got.items():
         if t < min(poses):
