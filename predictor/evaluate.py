@@ -20,7 +20,7 @@ from predictor.fast import FastPipeline
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.protocols import splits
 from predictor.rows import RowSet, build_rows
-from predictor.scoring import EpisodeGrid, row_scores
+from predictor.scoring import EpisodeGrid, SharedFeatures
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +88,7 @@ def score_sweep(
     each model sees one large array (per-call overheads, e.g. one pass per tree, are paid once)."""
     grid = EpisodeGrid.of(rows.episode[test_rows], rows.y[test_rows], seed)
     fast = {n: FastPipeline.from_pipeline(m) for n, m in models.items() if n == "svm"}
+    shared = SharedFeatures(models, fast)
     correct = {n: np.zeros((n_shifts, len(grid.label_pos)), dtype=bool) for n in models}
     object_correct = np.zeros(len(test_rows), dtype=bool)
     n = len(test_rows)
@@ -103,9 +104,9 @@ def score_sweep(
     for first in range(0, n_shifts, batch):
         shifts = range(first, min(first + batch, n_shifts))
         X = np.vstack([rows.X(s, test_rows) for s in shifts])
-        for name, model in models.items():
-            with single_openmp():
-                s_all = row_scores(model, X, fast.get(name))
+        with single_openmp():
+            batch_scores = shared.scores(X)
+        for name, s_all in batch_scores.items():
             for k, shift in enumerate(shifts):
                 correct[name][shift] = grid.correct(s_all[k * n : (k + 1) * n])
                 if name == profiled and examples is not None:

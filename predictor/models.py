@@ -30,7 +30,7 @@ from predictor.dataset import Action
 from predictor.errors import EvaluationError
 from predictor.features import PickProfile, PlaceProfile, split_pick, split_place
 from predictor.series import FloatArray, fill_hold, vap
-from predictor.summary import PickSummary, PlaceSummary
+from predictor.summary import ProfileSummary
 
 LEARNED = ("svm", "boost")
 BASELINES = ("nearest", "dwell")
@@ -115,7 +115,8 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
         clf = CalibratedClassifierCV(svc, method="sigmoid", cv=3, ensemble=False)
         return Pipeline([("features", features), ("svm", clf)])
     if name == "boost":
-        summary = PickSummary(**kw) if action == "pick" else PlaceSummary(**kw)
+        features = PickProfile(**kw) if action == "pick" else PlaceProfile(**kw)
+        summary = ProfileSummary(action=action, window_s=params.window_s, rate_hz=params.rate_hz)
         gb = HistGradientBoostingClassifier(
             max_iter=100,
             learning_rate=0.1,
@@ -123,7 +124,7 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
             early_stopping=False,
             random_state=random_state,
         )
-        return Pipeline([("features", summary), ("boost", gb)])
+        return Pipeline([("features", features), ("summary", summary), ("boost", gb)])
     base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
     if name == "nearest":
         return NearestGaze(action=action, **base)

@@ -34,8 +34,7 @@ MANIFEST = "manifest.json"
 TRUSTED_TYPES = (
     "predictor.features.PickProfile",
     "predictor.features.PlaceProfile",
-    "predictor.summary.PickSummary",
-    "predictor.summary.PlaceSummary",
+    "predictor.summary.ProfileSummary",
     "sklearn.calibration._CalibratedClassifier",
     "sklearn.calibration._SigmoidCalibration",
     "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",

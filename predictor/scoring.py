@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from sklearn.pipeline import Pipeline
+
 from predictor.fast import FastPipeline
 from predictor.models import scores
 from predictor.series import FloatArray
@@ -50,3 +52,36 @@ class EpisodeGrid:
 def row_scores(model: Any, X: FloatArray, fast: FastPipeline | None = None) -> FloatArray:
     """Scores of rows ``X``; the fast path for the SVM when given."""
     return fast.proba(X) if fast is not None else scores(model, X)
+
+
+class SharedFeatures:
+    """Scores several pipelines on the same rows, computing each distinct first step once (the SVM
+    and the boosting model share their profile transformer)."""
+
+    def __init__(self, models: dict[str, Any], fast: dict[str, FastPipeline]) -> None:
+        self.models = models
+        self.fast = fast
+
+    @staticmethod
+    def _key(model: Any) -> tuple[str, tuple[tuple[str, Any], ...]] | None:
+        if not isinstance(model, Pipeline):
+            return None
+        first = model.steps[0][1]
+        return type(first).__qualname__, tuple(sorted(first.get_params().items()))
+
+    def scores(self, X: FloatArray) -> dict[str, FloatArray]:
+        cache: dict[Any, FloatArray] = {}
+        out: dict[str, FloatArray] = {}
+        for name, model in self.models.items():
+            key = self._key(model)
+            if key is None:
+                out[name] = row_scores(model, X)
+                continue
+            if key not in cache:
+                cache[key] = model.steps[0][1].transform(X)
+            feats = cache[key]
+            if name in self.fast:
+                out[name] = self.fast[name].svm.proba(feats)
+            else:
+                out[name] = np.asarray(model[1:].predict_proba(feats))[:, 1]
+        return out

@@ -1,5 +1,9 @@
 """Summary features of attention profiles, for the gradient-boosting model (ours, not the paper's).
 
+Input: the output of :class:`~predictor.features.PickProfile` (``[VAP piece, VAP best cell]``) or
+:class:`~predictor.features.PlaceProfile` (``[VAP cell, matches, complete]``), so the boosting
+pipeline shares its first step with the SVM's and the evaluation computes the profiles once.
+
 Per profile (W samples, newest last): mean attention over the whole window, over the last 0.5 s and
 1 s, exponentially recency-weighted attention (time constants 0.25 s and 1 s), the attention at the
 newest sample, the fraction of samples with P > 0.5 ("on the object"), and the time since P was last
@@ -11,8 +15,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin
 
-from predictor.features import _WindowTransformer, best_partner, split_pick, split_place
 from predictor.series import FloatArray
 
 N_SUMMARY = 8
@@ -23,7 +27,7 @@ def summarise(p: FloatArray, rate_hz: float) -> FloatArray:
     w = p.shape[1]
     age_s = (w - 1 - np.arange(w)) / rate_hz
     recent = [p[:, age_s < s].mean(axis=1) for s in (0.5, 1.0)]
-    decays = [np.exp(-age_s / tau) for tau in (0.25, 1.0)]
+    decays = [np.exp(-age_s / tau).astype(p.dtype) for tau in (0.25, 1.0)]
     weighted = [p @ (k / k.sum()) for k in decays]
     on = p > 0.5
     any_on = on.any(axis=1)
@@ -33,21 +37,25 @@ def summarise(p: FloatArray, rate_hz: float) -> FloatArray:
     return np.stack(cols, axis=1)
 
 
-class PickSummary(_WindowTransformer):
-    """Pick rows to summaries of the piece's and the best matching cell's profiles, and the partner count."""
+class ProfileSummary(TransformerMixin, BaseEstimator):
+    """Profiles to summaries: pick ``[summary piece, summary best cell]`` (16), place
+    ``[summary cell, matches, complete]`` (10)."""
+
+    def __init__(self, action: str = "place", window_s: float = 4.0, rate_hz: float = 75.0) -> None:
+        self.action = action
+        self.window_s = window_s
+        self.rate_hz = rate_hz
+
+    def fit(self, X: Any, y: Any = None) -> ProfileSummary:
+        if self.action not in ("pick", "place"):
+            raise ValueError(f"action {self.action!r}, expected 'pick' or 'place'")
+        self.n_features_in_ = np.asarray(X).shape[1]
+        return self
 
     def transform(self, X: Any) -> FloatArray:
-        own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float32), self.window)
-        p_own = self.profile(own)
-        p_best = best_partner(self.profile(partners))
-        return np.hstack(
-            [summarise(p_own, self.rate_hz), summarise(p_best, self.rate_hz), n_partners[:, None]]
-        )
-
-
-class PlaceSummary(_WindowTransformer):
-    """Place rows to summaries of the cell's profile, and matches / complete."""
-
-    def transform(self, X: Any) -> FloatArray:
-        own, ctx = split_place(np.asarray(X, dtype=np.float32), self.window)
-        return np.hstack([summarise(self.profile(own), self.rate_hz), ctx])
+        X = np.asarray(X)
+        w = round(self.window_s * self.rate_hz)
+        own = summarise(X[:, :w], self.rate_hz)
+        if self.action == "pick":
+            return np.hstack([own, summarise(X[:, w : 2 * w], self.rate_hz)])
+        return np.hstack([own, X[:, w:]])

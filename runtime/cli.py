@@ -19,6 +19,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from runtime.launcher import Launcher
 
     config = load_config(args.config, args.set or [])
+    if config.roles.predictor is not None and config.roles.predictor.model == "auto":
+        from predictor.auto import resolve_auto_model
+
+        config = resolve_auto_model(config)
     launcher = Launcher(config, out_dir=args.out, view=None if not args.no_view else False)
     result = launcher.run()
     for failure in result.failures:

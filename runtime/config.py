@@ -232,6 +232,7 @@ class PlainRole(Supervision):
 @dataclass(frozen=True)
 class PredictorRole(Supervision):
     model: str = field(default="auto", metadata=doc("model directory, or auto: train and cache one"))
+    cache_dir: str = field(default=".cache/blockcopy", metadata=doc("where model: auto is cached"))
 
 
 @dataclass(frozen=True)

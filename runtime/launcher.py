@@ -30,7 +30,14 @@ from runtime import keys
 from runtime.bus import Bus, BusSettings, Publisher
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig
-from runtime.messages import GameEvent, GameState, RoleStatus, SessionControl, SessionEvent
+from runtime.messages import (
+    GameEvent,
+    GameState,
+    IntentPrediction,
+    RoleStatus,
+    SessionControl,
+    SessionEvent,
+)
 from runtime.role import SessionInfo
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
@@ -284,6 +291,8 @@ class Launcher:
                 bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)
                 bus.subscribe(bus.keys.data(*keys.GAME_STATE), GameState, self.on_state)
                 bus.subscribe(bus.keys.data(*keys.GAME_EVENTS), GameEvent, self.events.put)
+                for stream in (keys.INTENT_PICK, keys.INTENT_PLACE):
+                    bus.subscribe(bus.keys.data(*stream), IntentPrediction, self.board.update_prediction)
                 try:
                     self.start_roles()
                     bus.set_state("running")

@@ -13,7 +13,7 @@ from rich.live import Live
 from rich.table import Table
 
 from runtime.bus import HEARTBEAT_S
-from runtime.messages import GameEvent, GameState, RoleStatus
+from runtime.messages import GameEvent, GameState, IntentPrediction, RoleStatus
 
 #: A role whose heartbeat is older than this is shown as not responding.
 STALE_S = 5 * HEARTBEAT_S
@@ -34,6 +34,7 @@ class StatusBoard:
     placed: int = 0
     to_place: int = 0
     highlight: str | None = None
+    prediction: str | None = None
     last_event: GameEvent | None = None
 
     def update_status(self, msg: RoleStatus, now: float) -> None:
@@ -42,6 +43,10 @@ class StatusBoard:
 
     def update_game(self, msg: GameState) -> None:
         self.placed, self.to_place, self.highlight = msg.placed, msg.to_place, msg.highlight_id
+
+    def update_prediction(self, msg: IntentPrediction) -> None:
+        best = max((c.probability for c in msg.candidates), default=0.0)
+        self.prediction = f"{msg.action} {msg.predicted_id} (p = {best:.2f}, {msg.compute_ns / 1e6:.2f} ms)"
 
     def state_of(self, role: str) -> str | None:
         s = self.status.get(role)
@@ -74,8 +79,8 @@ class StatusBoard:
         trial = f"{self.trial[0] + 1}/{self.trials} {self.trial[1]}" if self.trial else "starting"
         table.add_row("trial", f"{trial} (completed {self.completed})")
         table.add_row("placed", f"{self.placed}/{self.to_place or 19}")
-        if self.highlight:
-            table.add_row("prediction", self.highlight)
+        if self.prediction:
+            table.add_row("prediction", self.prediction)
         alive = " ".join(f"[{'green' if self.alive(r, now) else 'red'}]{r}[/]" for r in self.roles)
         table.add_row("roles", alive)
         for key, hz in sorted(self.rates().items()):
@@ -88,7 +93,8 @@ class StatusBoard:
 
     def line(self) -> str:
         trial = f"{self.trial[0] + 1}/{self.trials} {self.trial[1]}" if self.trial else "starting"
-        return f"trial {trial}: placed {self.placed}/{self.to_place or 19}, completed {self.completed}"
+        line = f"trial {trial}: placed {self.placed}/{self.to_place or 19}, completed {self.completed}"
+        return line + (f"; predicted {self.prediction}" if self.prediction else "")
 
 
 class StatusView:

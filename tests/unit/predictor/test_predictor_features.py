@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from predictor.features import PickProfile, PlaceProfile
+from predictor.features import PlaceProfile as _PlaceProfile
 from predictor.series import fill_hold, fill_interpolate, grid_ns, resample, vap
-from predictor.summary import PlaceSummary
+from predictor.summary import ProfileSummary
 
 W = 300
 
@@ -59,7 +60,8 @@ def test_window_parameters_are_the_transformers() -> None:
 def test_summary_recency_sees_the_last_fixation() -> None:
     early = np.r_[np.zeros(100), np.full(W - 100, 500.0), [1.0, 0.0]]
     late = np.r_[np.full(W - 100, 500.0), np.zeros(100), [1.0, 0.0]]
-    f = PlaceSummary().fit(np.vstack([early, late])).transform(np.vstack([early, late]))
+    profiles = _PlaceProfile().fit(np.vstack([early, late])).transform(np.vstack([early, late]))
+    f = ProfileSummary(action="place").fit(profiles).transform(profiles)
     assert f[0, 0] == pytest.approx(f[1, 0], abs=1e-6)  # same dwell
     assert f[1, 3] > 10 * f[0, 3]  # recency-weighted attention prefers the late fixation
 

@@ -1,0 +1,57 @@
+"""Do the online predictions stored in a recording agree with the offline pipeline's?
+
+For every ``intent/*`` message of a recording, the offline path rebuilds the same window from the
+recording (:func:`predictor.dataset.load_trial`: the gaze on the uniform grid, distances to every
+object) and the same context (the newest game state at or before the gaze sample), scores it with
+the same saved model, and compares the predicted object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from predictor.candidates import BlockCopyRules
+from predictor.dataset import load_trial
+from predictor.online import OnlineScorer
+from predictor.persist import load_models
+from runtime.messages import GameState, IntentPrediction
+from runtime.recording import read_messages
+
+
+@dataclass(frozen=True)
+class Agreement:
+    samples: int
+    agree: int
+    same_action: int
+
+    @property
+    def fraction(self) -> float:
+        return self.agree / self.samples if self.samples else float("nan")
+
+
+def offline_agreement(recording: Path, model_dir: Path, model: str = "svm") -> Agreement:
+    models, params, _ = load_models(model_dir)
+    scorers = {a: OnlineScorer.from_models(models, params, a, model) for a in ("pick", "place")}
+    series, streams = load_trial(recording, params.rate_hz)
+    intents = [r.message for r in read_messages(recording) if isinstance(r.message, IntentPrediction)]
+    states: list[GameState] = streams.states
+    state_t = np.array([s.t_ns for s in states], dtype=np.int64)
+    rules, w = BlockCopyRules(), params.window
+    padded = np.vstack([np.full((w, series.distances_mm.shape[1]), np.nan), series.distances_mm])
+    agree = same_action = 0
+    for intent in intents:
+        state = states[max(int(np.searchsorted(state_t, intent.t_ns, side="right")) - 1, 0)]
+        action = "pick" if state.held is None else "place"
+        if action != intent.action:
+            continue
+        same_action += 1
+        end = series.index_at(intent.t_ns) + w  # in the padded array
+        windows = {oid: padded[end - w + 1 : end + 1, series.columns[oid]] for oid in series.object_ids}
+        context = rules.pick(state) if state.held is None else rules.place(state, state.held.block_type)
+        probabilities = scorers[action].probabilities(context, windows)
+        predicted = max(probabilities, key=probabilities.__getitem__) if probabilities else None
+        agree += predicted == intent.predicted_id
+    return Agreement(len(intents), agree, same_action)

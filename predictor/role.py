@@ -1,0 +1,64 @@
+"""The predictor role: live pick and place intent at every gaze sample.
+
+Subscribes to ``fusion/gaze`` and ``game/state``; publishes on ``intent/pick`` while the gripper is
+empty and on ``intent/place`` while it holds a piece (see :class:`~predictor.live.LivePredictor`).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+from pathlib import Path
+
+from predictor.errors import PredictorError
+from predictor.live import LivePredictor
+from predictor.online import OnlineScorer
+from predictor.persist import load_models
+from runtime import keys
+from runtime.messages import GameState, IntentPrediction, ScreenGaze
+from runtime.role import RoleContext
+
+log = logging.getLogger(__name__)
+
+
+def load_live_predictor(model_dir: Path, model: str = "svm") -> LivePredictor:
+    models, params, _ = load_models(model_dir)
+    scorers = {
+        action: OnlineScorer.from_models(models, params, action, model) for action in ("pick", "place")
+    }
+    return LivePredictor(scorers)
+
+
+def main(ctx: RoleContext) -> int:
+    cfg = ctx.config.roles.predictor
+    assert cfg is not None
+    if cfg.model == "auto":
+        log.error("predictor: model 'auto' must be resolved by the launcher before the role starts")
+        return 2
+    try:
+        predictor = load_live_predictor(Path(cfg.model))
+    except PredictorError as err:
+        log.error("predictor: cannot load %s: %s", cfg.model, err)
+        return 2
+    inbox: queue.SimpleQueue[GameState | ScreenGaze] = queue.SimpleQueue()
+    with ctx.open_bus() as bus:
+        pubs = {
+            "pick": bus.publisher(*keys.INTENT_PICK, IntentPrediction),
+            "place": bus.publisher(*keys.INTENT_PLACE, IntentPrediction),
+        }
+        bus.subscribe(ctx.keys.data(*keys.GAME_STATE), GameState, inbox.put)
+        bus.subscribe(ctx.keys.data(*keys.FUSION_GAZE), ScreenGaze, inbox.put)
+        bus.set_state("ready", f"model {cfg.model}")
+        while not ctx.stop.is_set():
+            try:
+                msg = inbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            if isinstance(msg, GameState):
+                predictor.on_state(msg)
+                continue
+            prediction = predictor.on_gaze(msg)
+            if prediction is not None:
+                pubs[prediction.action].publish(prediction)
+                bus.count(f"predicted_{prediction.action}")
+    return 0
