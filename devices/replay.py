@@ -10,8 +10,14 @@ Two parts:
   field are kept as recorded). Since ``t_ns`` is session time, a session at ``time_scale`` N replays
   N times faster by itself.
 - :func:`replay_main` is ``blockcopy replay FILE.mcap [--speed N]``: a session whose device roles
-  are replay backends of FILE, built from the config the recording carries, so the game, fusion,
-  recorder and predictor run on the recorded trial again.
+  are replay backends of FILE, built from the config the recording carries (its metadata, else its
+  ``config.yaml`` attachment) with the recorded trial (name, seed) as the only trial, no simulated
+  participant, ``time_scale`` N, and ``duration_s`` the recording's length plus 1 s of real time:
+  every recorded sample is replayed and the roles downstream (fusion, game, predictor, recorder)
+  finish with the last ones before the trial ends. The game plays the trial again from the same
+  seed and the same tip and handle events, so it makes the same picks and places, provided that
+  the game and fusion combine their input streams by ``t_ns`` rather than by arrival order
+  (``docs/devices-manual-replay.md``).
 
 **The trial's start.** In the recording it is the game's ``trial_start`` event; without one, the
 launcher's ``trial_start`` event; without that, the first sample of the stream. In the replaying

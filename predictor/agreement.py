@@ -44,6 +44,8 @@ def offline_agreement(recording: Path, model_dir: Path, model: str = "svm") -> A
     agree = same_action = 0
     for intent in intents:
         state = states[max(int(np.searchsorted(state_t, intent.t_ns, side="right")) - 1, 0)]
+        if not state.running:
+            continue
         action = "pick" if state.held is None else "place"
         if action != intent.action:
             continue

@@ -10,6 +10,7 @@ in ring buffers, instead of being read from a recording.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -55,29 +56,55 @@ def gaze_distances(state: GameState, ids: tuple[str, ...], gaze: ScreenGaze) -> 
 
 
 class LivePredictor:
-    """Predicts, at every gaze sample, the next pick (gripper empty) or place (piece held)."""
+    """Predicts, at every gaze sample, the next pick (gripper empty) or place (piece held).
+
+    Each gaze sample is paired with the newest game state taken at or before it (by ``t_ns``), as
+    the offline pipeline does, so a late gaze stream does not see a newer context than it should.
+    """
+
+    #: Game states kept to pair late gaze samples with (seconds of session time).
+    STATE_HISTORY_NS = 2_000_000_000
 
     def __init__(self, scorers: Mapping[str, OnlineScorer], rules: BlockCopyRules | None = None):
         self.scorers = dict(scorers)
         self.rules = rules or BlockCopyRules()
         window = next(iter(self.scorers.values())).params.window
         self.rings = DistanceRings(window)
-        self.state: GameState | None = None
+        self.states: deque[GameState] = deque()
         self._trial: int | None = None
 
-    def on_state(self, state: GameState) -> None:
-        ids = tuple(o.id for o in state.objects)
-        if state.trial != self._trial or ids != self.rings.ids:
-            self.rings.reset(ids)
-            self._trial = state.trial
-        self.state = state
+    @property
+    def state(self) -> GameState | None:
+        return self.states[-1] if self.states else None
 
-    def on_gaze(self, gaze: ScreenGaze) -> IntentPrediction | None:
-        state = self.state
+    def on_state(self, state: GameState) -> None:
+        if state.trial != self._trial:
+            self.states.clear()
+            self._trial = state.trial
+        self.states.append(state)
+        while self.states and state.t_ns - self.states[0].t_ns > self.STATE_HISTORY_NS:
+            self.states.popleft()
+
+    def state_at(self, t_ns: int) -> GameState | None:
+        """The newest state at or before ``t_ns`` (the oldest kept if all are newer)."""
+        for state in reversed(self.states):
+            if state.t_ns <= t_ns:
+                return state
+        return self.states[0] if self.states else None
+
+    def on_gaze(self, gaze: ScreenGaze, predict: bool = True) -> IntentPrediction | None:
+        """Take in one gaze sample; return the prediction for it (unless ``predict`` is false: a
+        backlogged role still feeds every sample into the history but predicts only the newest)."""
+        state = self.state_at(gaze.t_ns)
         if state is None or not state.running or not state.objects:
             return None
         t0 = time.perf_counter_ns()
-        self.rings.push(gaze_distances(state, self.rings.ids, gaze))
+        ids = tuple(o.id for o in state.objects)
+        if ids != self.rings.ids:
+            self.rings.reset(ids)
+        self.rings.push(gaze_distances(state, ids, gaze))
+        if not predict:
+            return None
         action = "pick" if state.held is None else "place"
         context: Any = (
             self.rules.pick(state) if state.held is None else self.rules.place(state, state.held.block_type)

@@ -20,6 +20,10 @@ from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
 
+#: Messages taken from the queue at once. When the role is behind, every gaze sample still enters
+#: the distance history, but only the newest of a batch is predicted (the older ones are stale).
+MAX_BATCH = 64
+
 
 def load_live_predictor(model_dir: Path, model: str = "svm") -> LivePredictor:
     models, params, _ = load_models(model_dir)
@@ -51,14 +55,20 @@ def main(ctx: RoleContext) -> int:
         bus.set_state("ready", f"model {cfg.model}")
         while not ctx.stop.is_set():
             try:
-                msg = inbox.get(timeout=0.1)
+                batch = [inbox.get(timeout=0.1)]
             except queue.Empty:
                 continue
-            if isinstance(msg, GameState):
-                predictor.on_state(msg)
-                continue
-            prediction = predictor.on_gaze(msg)
-            if prediction is not None:
-                pubs[prediction.action].publish(prediction)
-                bus.count(f"predicted_{prediction.action}")
+            while not inbox.empty() and len(batch) < MAX_BATCH:
+                batch.append(inbox.get_nowait())
+            newest_gaze = max((i for i, m in enumerate(batch) if isinstance(m, ScreenGaze)), default=-1)
+            for i, msg in enumerate(batch):
+                if isinstance(msg, GameState):
+                    predictor.on_state(msg)
+                    continue
+                prediction = predictor.on_gaze(msg, predict=i == newest_gaze)
+                if i != newest_gaze:
+                    bus.count("predictions_skipped_behind")
+                if prediction is not None:
+                    pubs[prediction.action].publish(prediction)
+                    bus.count(f"predicted_{prediction.action}")
     return 0

@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-
 from sklearn.pipeline import Pipeline
 
 from predictor.fast import FastPipeline

@@ -10,13 +10,18 @@ schema the message's JSON Schema (encoding ``jsonschema``, name ``blockcopy.<Typ
 from __future__ import annotations
 
 import json
+import struct
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+from mcap._chunk_builder import ChunkBuilder
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from mcap.records import Message as McapMessage
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from runtime import __version__
@@ -35,6 +40,42 @@ SESSION_METADATA = "blockcopy.session"
 SUMMARY_METADATA = "blockcopy.summary"
 CONFIG_ATTACHMENT = "config.yaml"
 FLUSH_INTERVAL_NS = 200_000_000  # < 250 ms: what a crash may lose at most
+
+
+_MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
+
+
+class _FastChunkBuilder(ChunkBuilder):
+    """The mcap library's chunk builder, with a message written in one ``struct`` call instead of
+    seven: the same bytes, a third of the time (a batch simulation writes millions of messages)."""
+
+    def add_message(self, message: McapMessage) -> None:
+        log_time = message.log_time
+        if self.num_messages == 0 or log_time < self.message_start_time:
+            self.message_start_time = log_time
+        self.message_end_time = max(self.message_end_time, log_time)
+        index = self.message_indices.get(message.channel_id)
+        if index is None:
+            index = self.message_indices[message.channel_id] = MessageIndex(message.channel_id, [])
+        buffer = self.record_writer._buffer
+        index.records.append((log_time, buffer.tell()))
+        self.num_messages += 1
+        data = message.data
+        buffer.write(
+            _MESSAGE_HEADER.pack(
+                Opcode.MESSAGE, 22 + len(data), message.channel_id, message.sequence, log_time,
+                message.publish_time,
+            )
+        )
+        buffer.write(data)
+
+
+def _use_fast_chunks(writer: Writer) -> None:
+    """Swap in :class:`_FastChunkBuilder` where this mcap version has the builder we expect."""
+    attribute = "_Writer__chunk_builder"
+    current = getattr(writer, attribute, None)
+    if type(current) is ChunkBuilder and hasattr(current.record_writer, "_buffer"):
+        setattr(writer, attribute, _FastChunkBuilder())
 
 
 class RecordingError(Exception):
@@ -75,12 +116,15 @@ class RecordingWriter:
     chunk_size: int = 256 * 1024
     monotonic_ns: Callable[[], int] = time.monotonic_ns
     stats: dict[str, ChannelStats] = field(default_factory=dict)
+    fast_chunks: InitVar[bool] = True
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, fast_chunks: bool) -> None:
         self.path = Path(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file: IO[bytes] | None = self.path.open("wb")
         self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        if fast_chunks:
+            _use_fast_chunks(self._writer)
         self._writer.start(profile="", library=f"blockcopy/{__version__}")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}

@@ -121,6 +121,7 @@ class RoleContext:
     def open_bus(self, listen_control: bool = True) -> Iterator[Bus]:
         """This role's bus; with ``listen_control`` the launcher's commands feed ``controls``
         and ``stop``."""
+        self.stop.is_set()  # the work before the bus (loading a model, say) is not a hang
         with Bus(self.bus_settings(), self.role, self.clock, self.stop.loop_age_s) as bus:
             if listen_control:
                 bus.subscribe(self.keys.control, SessionControl, self._on_control)
