@@ -10,6 +10,8 @@ import logging
 import queue
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from predictor.errors import PredictorError
 from predictor.live import LivePredictor
 from predictor.online import OnlineScorer
@@ -45,7 +47,9 @@ def main(ctx: RoleContext) -> int:
         log.error("predictor: cannot load %s: %s", cfg.model, err)
         return 2
     inbox: queue.SimpleQueue[GameState | ScreenGaze] = queue.SimpleQueue()
-    with ctx.open_bus() as bus:
+    # One BLAS thread: the matrices are small, and a second thread spinning on a busy 2-core
+    # machine turns a 0.03 ms product into milliseconds (measured: p99 0.08 ms vs 5.9 ms).
+    with threadpool_limits(1), ctx.open_bus() as bus:
         pubs = {
             "pick": bus.publisher(*keys.INTENT_PICK, IntentPrediction),
             "place": bus.publisher(*keys.INTENT_PLACE, IntentPrediction),
