@@ -6,7 +6,10 @@ robot pose received; every pose gives one ``fusion/tip`` sample.
 
 from __future__ import annotations
 
+import bisect
 import queue
+import time
+from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,15 +22,40 @@ from runtime.geometry_many import intersect_many, matvec, quat_to_matrix_many, t
 from runtime.messages import GazeRay, RigidBodyPose, ScreenGaze, TipPosition
 from runtime.role import RoleContext
 
+#: Poses kept to find the one at a gaze sample's time.
+POSE_HISTORY = 512
+#: A gaze sample is fused with the newest pose taken at least this long before it (session ns).
+#: The choice is then deterministic (the same whatever order the streams arrive in, so a replay
+#: fuses exactly what the live session fused) without waiting for the next pose: at 120 Hz the
+#: pose 10 ms back has nearly always arrived, and the robot moves < 5 mm in 10 ms.
+POSE_LAG_NS = 10_000_000
+#: Longest a gaze sample waits for that pose when the pose stream is late (real seconds).
+GAZE_HOLD_S = 0.5
+
 
 class Fusion:
-    """Pure computation of the fused samples; the role feeds it in arrival order."""
+    """Pure computation of the fused samples. Each gaze sample is fused with the newest pose
+    taken at least :data:`POSE_LAG_NS` before it (by ``t_ns``), so the result does not depend on
+    arrival order."""
 
     def __init__(self, screen: Screen, robot: RobotGeometry):
         self.screen, self.robot = screen, robot
         self.pose: Pose | None = None
+        self._times: deque[int] = deque(maxlen=POSE_HISTORY)
+        self._poses: deque[Pose | None] = deque(maxlen=POSE_HISTORY)
+
+    @property
+    def pose_horizon_ns(self) -> int | None:
+        return self._times[-1] if self._times else None
+
+    def pose_at(self, t_ns: int) -> Pose | None:
+        i = bisect.bisect_right(self._times, t_ns)
+        return self._poses[i - 1] if i > 0 else None
 
     def on_pose(self, msg: RigidBodyPose) -> TipPosition:
+        if not self._times or msg.t_ns >= self._times[-1]:
+            self._times.append(msg.t_ns)
+            self._poses.append(Pose.from_quat(msg.position_m, msg.orientation_xyzw) if msg.valid else None)
         if not msg.valid:
             self.pose = None
             return TipPosition(t_ns=msg.t_ns, x_mm=0.0, y_mm=0.0, z_mm=0.0, valid=False, source_seq=msg.seq)
@@ -44,8 +72,9 @@ class Fusion:
 
     def on_gaze(self, msg: GazeRay) -> ScreenGaze:
         hit = None
-        if msg.valid and msg.origin_mm is not None and msg.direction is not None and self.pose is not None:
-            hit = gaze_on_screen(self.screen, self.robot, self.pose, msg.origin_mm, msg.direction)
+        pose = self.pose_at(msg.t_ns - POSE_LAG_NS)
+        if msg.valid and msg.origin_mm is not None and msg.direction is not None and pose is not None:
+            hit = gaze_on_screen(self.screen, self.robot, pose, msg.origin_mm, msg.direction)
         if hit is None:
             return ScreenGaze(
                 t_ns=msg.t_ns, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=msg.seq
@@ -95,6 +124,7 @@ class Fusion:
 def main(ctx: RoleContext) -> int:
     fusion = Fusion(screen_geometry(ctx.config), robot_geometry(ctx.config))
     inbox: queue.SimpleQueue[RigidBodyPose | GazeRay] = queue.SimpleQueue()
+    held: deque[tuple[float, GazeRay]] = deque()  # gaze samples waiting for their pose
     with ctx.open_bus() as bus:
         tip_pub = bus.publisher(*keys.FUSION_TIP, TipPosition)
         gaze_pub = bus.publisher(*keys.FUSION_GAZE, ScreenGaze)
@@ -103,11 +133,32 @@ def main(ctx: RoleContext) -> int:
         bus.set_state("ready")
         while not ctx.stop.is_set():
             try:
-                msg = inbox.get(timeout=0.1)
+                msg = inbox.get(timeout=0.05 if held else 0.1)
             except queue.Empty:
-                continue
-            process(fusion, msg, tip_pub, gaze_pub, bus)
+                msg = None
+            if isinstance(msg, RigidBodyPose):
+                tip_pub.publish(fusion.on_pose(msg))
+            elif msg is not None:
+                held.append((time.monotonic(), msg))
+            release_gaze(fusion, held, gaze_pub, bus)
     return 0
+
+
+def release_gaze(
+    fusion: Fusion, held: deque[tuple[float, GazeRay]], gaze_pub: Publisher[ScreenGaze], bus: Bus
+) -> None:
+    """Fuse the held gaze samples whose pose has arrived (or that waited too long), in order."""
+    now_s = time.monotonic()
+    while held:
+        since_s, gaze = held[0]
+        horizon = fusion.pose_horizon_ns
+        if (horizon is None or horizon < gaze.t_ns - POSE_LAG_NS) and now_s - since_s < GAZE_HOLD_S:
+            break
+        held.popleft()
+        out = fusion.on_gaze(gaze)
+        if not out.valid:
+            bus.count("gaze_invalid")
+        gaze_pub.publish(out)
 
 
 def process(

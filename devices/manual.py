@@ -28,11 +28,8 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-from collections.abc import Iterable
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import msgspec
 import numpy as np
 
 from runtime import keys
@@ -40,16 +37,16 @@ from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import ScreenSection, robot_geometry, screen_geometry
 from runtime.geometry import Pose, RobotGeometry, Screen, body_pose_for_tip, look_rotation, matrix_to_quat
-from runtime.messages import GazeRay, HandleEvent, HandleKind, Message, RigidBodyPose, Vec3
+from runtime.keys import GAME_POINTER
+from runtime.messages import GazeRay, HandleEvent, HandleKind, PointerSample, RigidBodyPose, Vec3
 from runtime.role import RoleContext
 
 if TYPE_CHECKING:
-    import pygame  # the game window's events; the device roles never import pygame
+    pass  # the game window's events; the device roles never import pygame
 
 log = logging.getLogger(__name__)
 
 #: The pointer's stream (to join ``runtime.keys`` with :class:`PointerSample`).
-GAME_POINTER = ("game", "pointer")
 #: How far in front of the screen the mouse tip is, mm (well inside the game's reach).
 TIP_Z_MM = 10.0
 #: How far from the screen the mouse gaze's eye is, mm.
@@ -58,21 +55,6 @@ EYE_DISTANCE_MM = 600.0
 LEFT_BUTTON, MIDDLE_BUTTON, RIGHT_BUTTON = 1, 2, 4
 TRIGGER_KEYS = frozenset({"space"})
 ROTATE_KEYS = frozenset({"r"})
-
-
-class PointerSample(Message, frozen=True, kw_only=True):
-    """The game window's pointer and what is held, for manual play (``bc/<s>/game/pointer``).
-
-    ``x_mm``, ``y_mm``: the pointer on the screen (screen mm), ``None`` while it is outside the
-    window. ``buttons``: mouse buttons held (bit 0 left, bit 1 middle, bit 2 right). ``keys``: the
-    keys held, by pygame's names (``"r"``, ``"space"``), sorted. Published by the game at its frame
-    rate and on every button or key change. (To move to ``runtime/messages.py``.)
-    """
-
-    x_mm: float | None
-    y_mm: float | None
-    buttons: int = 0
-    keys: tuple[str, ...] = ()
 
 
 # --- the pointer → device samples -------------------------------------------------------------------
@@ -172,76 +154,6 @@ def handle_kinds(previous: PointerSample | None, current: PointerSample) -> list
     return kinds
 
 
-# --- the game window → pointer samples (for game/role.py) -------------------------------------------
-
-
-def pointer_sample_from_pygame(
-    t_ns: int,
-    pos_px: tuple[int, int] | None,
-    buttons: int,
-    held_keys: Iterable[str],
-    px_per_mm: tuple[float, float],
-) -> PointerSample:
-    """A pointer sample from the window's state: pointer in pixels (``None``: outside), buttons
-    as bits, key names held, and the renderer's scale."""
-    if pos_px is None:
-        return PointerSample(t_ns=t_ns, x_mm=None, y_mm=None, buttons=buttons, keys=tuple(sorted(held_keys)))
-    return PointerSample(
-        t_ns=t_ns,
-        x_mm=pos_px[0] / px_per_mm[0],
-        y_mm=pos_px[1] / px_per_mm[1],
-        buttons=buttons,
-        keys=tuple(sorted(held_keys)),
-    )
-
-
-@dataclass
-class PointerTracker:
-    """Follows the window's pointer, buttons and keys from its pygame events.
-
-    :meth:`feed` takes the events of one pump of the window and returns one sample per button or
-    key change plus one for the frame. Losing the focus releases everything (the window gets no
-    key-up then). ``px_per_mm``: the renderer's ``(scale_x, scale_y)``.
-    """
-
-    px_per_mm: tuple[float, float]
-    pos_px: tuple[int, int] | None = None
-    buttons: int = 0
-    held_keys: set[str] = field(default_factory=set)
-
-    def feed(self, events: Iterable[pygame.event.Event], t_ns: int) -> list[PointerSample]:
-        import pygame
-
-        samples = []
-        for ev in events:
-            if ev.type == pygame.MOUSEMOTION:
-                self.pos_px = (int(ev.pos[0]), int(ev.pos[1]))
-            elif ev.type in (pygame.MOUSEBUTTONDOWN, pygame.MOUSEBUTTONUP) and 1 <= ev.button <= 3:
-                bit = 1 << (ev.button - 1)
-                self.buttons = (
-                    self.buttons | bit if ev.type == pygame.MOUSEBUTTONDOWN else self.buttons & ~bit
-                )
-                self.pos_px = (int(ev.pos[0]), int(ev.pos[1]))
-                samples.append(self.sample(t_ns))
-            elif ev.type in (pygame.KEYDOWN, pygame.KEYUP):
-                name = pygame.key.name(ev.key)
-                if ev.type == pygame.KEYDOWN:
-                    self.held_keys.add(name)
-                else:
-                    self.held_keys.discard(name)
-                samples.append(self.sample(t_ns))
-            elif ev.type == pygame.WINDOWLEAVE:
-                self.pos_px = None
-            elif ev.type == pygame.WINDOWFOCUSLOST:
-                self.buttons, self.held_keys = 0, set()
-                samples.append(self.sample(t_ns))
-        samples.append(self.sample(t_ns))
-        return samples
-
-    def sample(self, t_ns: int) -> PointerSample:
-        return pointer_sample_from_pygame(t_ns, self.pos_px, self.buttons, self.held_keys, self.px_per_mm)
-
-
 # --- the backends -----------------------------------------------------------------------------------
 
 
@@ -253,16 +165,9 @@ class LatestPointer:
         self._lock = threading.Lock()
         self.latest: PointerSample | None = None
         self.samples: queue.SimpleQueue[PointerSample] = queue.SimpleQueue()
-        self._decoder = msgspec.json.Decoder(PointerSample)
-        # PointerSample is not in runtime.messages yet, so the bus cannot decode it: decode here.
-        bus.subscribe_raw(ctx.keys.data(*GAME_POINTER), self._on_payload)
+        bus.subscribe(ctx.keys.data(*GAME_POINTER), PointerSample, self._on_sample)
 
-    def _on_payload(self, key: str, payload: bytes) -> None:
-        try:
-            sample = self._decoder.decode(payload)
-        except (msgspec.ValidationError, msgspec.DecodeError) as err:
-            self._bus.fault(f"rejected:{key}", f"rejected a pointer sample on {key}: {err}")
-            return
+    def _on_sample(self, sample: PointerSample) -> None:
         with self._lock:
             self.latest = sample
         self.samples.put(sample)

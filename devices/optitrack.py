@@ -68,13 +68,24 @@ def run_natnet(ctx: RoleContext, bus: Bus) -> int:
     return run_natnet_client(ctx, bus)
 
 
+def run_mouse(ctx: RoleContext, bus: Bus) -> int:
+    from devices.manual import run_mouse_tip
+
+    return run_mouse_tip(ctx, bus)
+
+
 def run_replay(ctx: RoleContext, bus: Bus) -> int:
     from devices.replay import replay_stream
 
     return replay_stream(ctx, bus, keys.OPTITRACK_POSE, RigidBodyPose)
 
 
-BACKENDS: dict[str, Backend] = {"simulated": run_simulated, "natnet": run_natnet, "replay": run_replay}
+BACKENDS: dict[str, Backend] = {
+    "simulated": run_simulated,
+    "natnet": run_natnet,
+    "mouse": run_mouse,
+    "replay": run_replay,
+}
 
 
 def main(ctx: RoleContext) -> int:

@@ -17,7 +17,7 @@ from typing import Literal
 import pygame
 
 from game.errors import GameError
-from game.render import GameWindow, Renderer, save_png
+from game.render import GameWindow, Renderer, is_quit, save_png
 from runtime.messages import GameState
 
 DisplayMode = Literal["window", "offscreen"]
@@ -66,6 +66,8 @@ class Display:
         self._next_frame_s = 0.0
         self._window: GameWindow | None = None
         self._quit = False
+        #: Called with the window's events after each drawn frame (manual play's pointer).
+        self.on_events: Callable[[list[pygame.event.Event]], object] | None = None
 
     def __enter__(self) -> Display:
         self.open()
@@ -95,8 +97,11 @@ class Display:
         self._next_frame_s = max(self._next_frame_s + self._period_s, now_s)
         self._window.show(self.renderer, state)
         self.frames += 1
-        if self._window.quit_requested():
+        events = self._window.pump()
+        if any(is_quit(event) for event in events):
             self._quit = True
+        if self.on_events is not None:
+            self.on_events(events)
 
     @property
     def quit_requested(self) -> bool:

@@ -201,7 +201,7 @@ class BlockCopyGame:
             return
         orientation = self._stock[block_type]
         self._picking = block_type
-        self._start_animation("closing")
+        self._start_animation("closing", t_ns)
         self._emit("pick", t_ns, stock_id(block_type), block_type, orientation, handle_seq)
 
     def _on_trigger_up(self, t_ns: int, handle_seq: int | None) -> None:
@@ -230,7 +230,7 @@ class BlockCopyGame:
             and self.setup.cell_orientations[cell] == held.orientation
         )
         self._drop_cell = cell if matches else None
-        self._start_animation("opening")
+        self._start_animation("opening", t_ns)
         object_id = None if cell is None else cell_id(cell)
         added = 1 if matches else 0
         self._emit(
@@ -287,9 +287,11 @@ class BlockCopyGame:
         elif self._stock[held.block_type] is None:
             self._stock[held.block_type] = held.orientation
 
-    def _start_animation(self, state: GripperState) -> None:
+    def _start_animation(self, state: GripperState, t_ns: int) -> None:
+        """Start at the causing event's time, not at the newest time seen: the gripper's timing
+        then does not depend on how late the event reached the game."""
         self._gripper = state
-        self._anim_start_ns = self._now_ns
+        self._anim_start_ns = t_ns
 
     # --- geometry -----------------------------------------------------------------------------
 

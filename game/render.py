@@ -213,14 +213,17 @@ class GameWindow:
 
     def quit_requested(self) -> bool:
         """Pump the window's events; true if the user closed it or pressed Escape."""
-        if self._screen is None:
-            return False
-        for event in pygame.event.get():
-            if event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE):
-                return True
-        return False
+        return any(is_quit(event) for event in self.pump())
+
+    def pump(self) -> list[pygame.event.Event]:
+        """The window's events since the last pump (none before it is open)."""
+        return pygame.event.get() if self._screen is not None else []
 
     def close(self) -> None:
         if self._screen is not None:
             self._screen = None
             pygame.display.quit()
+
+
+def is_quit(event: pygame.event.Event) -> bool:
+    return event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE)

@@ -21,21 +21,32 @@ from __future__ import annotations
 import logging
 import os
 import queue
+import time
 from collections.abc import Callable
 
 import msgspec
+import pygame
 
 from game.display import Display, resolve_display, screenshot_path
 from game.engine import BlockCopyGame
 from game.errors import GameError
 from game.layout import Layout
 from game.params import GameParams
+from game.pointer import PointerTracker
 from game.render import Renderer
 from runtime.bus import Bus, Publisher
 from runtime.clock import SessionClock, Ticker
 from runtime.config import SessionConfig
-from runtime.keys import FUSION_TIP, GAME_EVENTS, GAME_STATE, HANDLE_EVENTS, INTENT_PICK, INTENT_PLACE
-from runtime.messages import GameEvent, GameState, HandleEvent, IntentPrediction, TipPosition
+from runtime.keys import (
+    FUSION_TIP,
+    GAME_EVENTS,
+    GAME_POINTER,
+    GAME_STATE,
+    HANDLE_EVENTS,
+    INTENT_PICK,
+    INTENT_PLACE,
+)
+from runtime.messages import GameEvent, GameState, HandleEvent, IntentPrediction, PointerSample, TipPosition
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -44,6 +55,8 @@ Input = TipPosition | HandleEvent | IntentPrediction
 
 #: Longest the main loop waits for input, real seconds: bounds how late it sees controls and stop.
 MAX_WAIT_S = 0.05
+#: Longest a handle event waits for a tip sample as new as it (real seconds), e.g. with no tip stream.
+HANDLE_HOLD_S = 0.5
 
 
 def game_params(config: SessionConfig) -> GameParams:
@@ -73,6 +86,8 @@ class TrialRunner:
         self._publish = publish_event
         self._start_ns = 0
         self._tip: TipPosition | None = None
+        self._tip_horizon_ns = -(1 << 62)  # the newest tip sample's t_ns
+        self._held: list[tuple[float, HandleEvent]] = []  # (arrival, event) waiting for the tip
         self._predicted: dict[str, str | None] = {}
 
     def start_trial(self, trial: int, seed: int, t_ns: int) -> None:
@@ -87,18 +102,39 @@ class TrialRunner:
     def end_trial(self) -> None:
         self.active = False
 
-    def feed(self, inputs: list[Input]) -> None:
-        """Apply ``inputs`` in ``t_ns`` order, publishing the events they cause."""
-        for msg in sorted(inputs, key=lambda m: m.t_ns):
+    def feed(self, inputs: list[Input], now_s: float | None = None) -> None:
+        """Apply ``inputs`` in ``t_ns`` order, publishing the events they cause.
+
+        A handle event waits until a tip sample at least as new as it has arrived (or until it
+        has waited :data:`HANDLE_HOLD_S` of real time), so a pick or place is decided with the tip
+        where it was at the event's time whatever the two streams' latencies: the same inputs
+        always give the same events, live and in a replay. ``now_s``: the monotonic clock.
+        """
+        now_s = time.monotonic() if now_s is None else now_s
+        for msg in inputs:
             if isinstance(msg, TipPosition):
-                self._tip = msg
-                if self.active and self.engine is not None:
-                    self._emit(self.engine.set_tip(msg.x_mm, msg.y_mm, msg.z_mm, msg.t_ns, msg.valid))
-            elif isinstance(msg, HandleEvent):
-                if self.active and self.engine is not None and msg.t_ns >= self._start_ns:
-                    self._emit(self.engine.handle(msg.kind, msg.t_ns, handle_seq=msg.seq))
+                self._tip_horizon_ns = max(self._tip_horizon_ns, msg.t_ns)
+        arrived = [(now_s, msg) for msg in inputs]
+        ordered = sorted([*self._held, *arrived], key=lambda a: (a[1].t_ns, isinstance(a[1], HandleEvent)))
+        self._held = []
+        for since_s, msg in ordered:
+            if isinstance(msg, HandleEvent) and (
+                self._held or (msg.t_ns > self._tip_horizon_ns and now_s - since_s < HANDLE_HOLD_S)
+            ):
+                self._held.append((since_s, msg))
             else:
-                self._predicted[msg.action] = msg.predicted_id
+                self._apply(msg)
+
+    def _apply(self, msg: Input) -> None:
+        if isinstance(msg, TipPosition):
+            self._tip = msg
+            if self.active and self.engine is not None:
+                self._emit(self.engine.set_tip(msg.x_mm, msg.y_mm, msg.z_mm, msg.t_ns, msg.valid))
+        elif isinstance(msg, HandleEvent):
+            if self.active and self.engine is not None and msg.t_ns >= self._start_ns:
+                self._emit(self.engine.handle(msg.kind, msg.t_ns, handle_seq=msg.seq))
+        else:
+            self._predicted[msg.action] = msg.predicted_id
 
     def step(self, t_ns: int) -> None:
         if self.active and self.engine is not None:
@@ -239,6 +275,19 @@ class GameRole:
             log.info("wrote %s", path)
 
 
+def publish_pointer(ctx: RoleContext, bus: Bus, display: Display, renderer: Renderer) -> None:
+    """Manual play: the window's pointer, buttons and keys on ``game/pointer`` after each frame
+    and on every button or key change (the mouse and keyboard device backends read them)."""
+    tracker = PointerTracker((renderer.scale_x, renderer.scale_y))
+    pointer = bus.publisher(*GAME_POINTER, PointerSample)
+
+    def on_events(events: list[pygame.event.Event]) -> None:
+        for sample in tracker.feed(events, ctx.clock.now_ns()):
+            pointer.publish(sample)
+
+    display.on_events = on_events
+
+
 def main(ctx: RoleContext) -> int:
     cfg = ctx.config
     try:
@@ -253,6 +302,8 @@ def main(ctx: RoleContext) -> int:
         states = bus.publisher(*GAME_STATE, GameState)
         role = GameRole(ctx, bus, display, TrialRunner(params, events.publish), states)
         subscribe_inputs(ctx, bus, role.inbox, cfg.game.show_prediction)
+        if mode == "window":
+            publish_pointer(ctx, bus, display, renderer)
         bus.set_state("ready", "idle")
         role.run()
         bus.set_state("done", role.runner.detail())

@@ -31,7 +31,7 @@ ROLE_NAMES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion",
 #: Default roles when a config has no ``roles:`` section (the predictor is opt-in).
 DEFAULT_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant")
 
-OPTITRACK_BACKENDS = ("simulated", "natnet", "replay")
+OPTITRACK_BACKENDS = ("simulated", "natnet", "mouse", "replay")
 EYETRACKER_BACKENDS = ("simulated", "tobii", "mouse", "replay")
 HANDLE_BACKENDS = ("simulated", "serial", "keyboard", "replay")
 

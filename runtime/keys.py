@@ -76,6 +76,7 @@ FUSION_GAZE = ("fusion", "gaze")
 FUSION_TIP = ("fusion", "tip")
 GAME_STATE = ("game", "state")
 GAME_EVENTS = ("game", "events")
+GAME_POINTER = ("game", "pointer")  # manual play: the game window's pointer, buttons and keys
 PARTICIPANT_GAZE = ("participant", "gaze")
 PARTICIPANT_TIP = ("participant", "tip")
 PARTICIPANT_HANDLE = ("participant", "handle")
@@ -92,6 +93,7 @@ STREAM_TYPES: dict[tuple[str, str], str] = {
     FUSION_TIP: "TipPosition",
     GAME_STATE: "GameState",
     GAME_EVENTS: "GameEvent",
+    GAME_POINTER: "PointerSample",
     PARTICIPANT_GAZE: "GazeSegment",
     PARTICIPANT_TIP: "TipSegment",
     PARTICIPANT_HANDLE: "HandleCommand",

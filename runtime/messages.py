@@ -177,6 +177,21 @@ class GameEvent(Message, frozen=True, kw_only=True):
     handle_seq: int | None = None
 
 
+class PointerSample(Message, frozen=True, kw_only=True):
+    """The game window's pointer and what is held, for manual play (``bc/<s>/game/pointer``).
+
+    ``x_mm``, ``y_mm``: the pointer on the screen (screen mm), ``None`` while it is outside the
+    window. ``buttons``: mouse buttons held (bit 0 left, bit 1 middle, bit 2 right). ``keys``: the
+    keys held, by pygame's names (``"r"``, ``"space"``), sorted. Published by the game at its frame
+    rate and on every button or key change.
+    """
+
+    x_mm: float | None
+    y_mm: float | None
+    buttons: int = 0
+    keys: tuple[str, ...] = ()
+
+
 # --- simulated participant -----------------------------------------------------------------------
 
 
@@ -308,6 +323,7 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         TipPosition,
         GameState,
         GameEvent,
+        PointerSample,
         GazeSegment,
         TipSegment,
         HandleCommand,

@@ -51,6 +51,7 @@ from runtime import keys
 from runtime.config import SessionConfig, TrialConfig, load_config, load_config_text
 from runtime.keys import SessionKeys
 from runtime.messages import (
+    ClockOffset,
     GameEvent,
     GameState,
     GazeRay,
@@ -60,6 +61,7 @@ from runtime.messages import (
     Message,
     RigidBodyPose,
     ScreenGaze,
+    SessionEvent,
     TipPosition,
     TipSegment,
     encode,
@@ -84,6 +86,16 @@ POSE_BLOCK = 120
 #: MCAP chunk size of batch recordings (fewer, larger chunks than live: nothing is flushed early).
 CHUNK_BYTES = 4 * 1024 * 1024
 PARTICIPANT_SEED_STRIDE = 1000
+#: The data streams each role publishes (its ``<role>/clock`` measurements name them).
+ROLE_STREAMS: dict[str, tuple[tuple[str, str], ...]] = {
+    "recorder": (),
+    "game": (keys.GAME_EVENTS, keys.GAME_STATE),
+    "optitrack": (keys.OPTITRACK_POSE,),
+    "eyetracker": (keys.EYETRACKER_GAZE,),
+    "handle": (keys.HANDLE_EVENTS,),
+    "fusion": (keys.FUSION_GAZE, keys.FUSION_TIP),
+    "participant": (keys.PARTICIPANT_GAZE, keys.PARTICIPANT_HANDLE, keys.PARTICIPANT_TIP),
+}
 
 
 class SimulationError(Exception):
@@ -275,6 +287,10 @@ class BatchSession:
         self._poses: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (t, rotations, positions)
         self._block: _PoseBlock | None = None
         self._complete_ns: int | None = None
+        from runtime.clocksync import SYNC_PERIOD_S
+
+        self._clock_period_ns = round(SYNC_PERIOD_S * s.time_scale * S)  # live: every 5 s of real time
+        self._next_clock_ns = 0
         self.files: list[Path] = []
         self.failures: list[str] = []
 
@@ -313,6 +329,19 @@ class BatchSession:
             for log_ns, _, key, msg in self._buffer:
                 writer.write_raw(key, type(msg).__name__, encode(msg), log_ns, msg)
         self._buffer.clear()
+
+    def _clock_offsets(self, t_ns: int) -> None:
+        """Every role's clock measurement, as each role's bus publishes it: in one process there is
+        one clock, so every offset and round trip is 0."""
+        for role in self.config.roles.enabled():
+            own = (role, keys.CLOCK_STREAM)
+            published = sorted(self._key(k) for k in (*ROLE_STREAMS.get(role, ()), own))
+            self._publish(own, ClockOffset(
+                t_ns=t_ns, role=role, host="batch", offset_ns=0, previous_offset_ns=0, rtt_ns=0, keys=published
+            ))
+
+    def _session_event(self, t_ns: int, kind: str, detail: str = "") -> None:
+        self._publish(keys.LAUNCHER_EVENTS, SessionEvent(t_ns=t_ns, kind=kind, detail=detail))  # type: ignore[arg-type]
 
     def _on_game_event(self, event: GameEvent) -> None:
         stamped = self._publish(keys.GAME_EVENTS, event)
@@ -530,9 +559,13 @@ class BatchSession:
         trials = self.config.session.trials
         timeout_ns = round(self.config.session.trial_timeout_s * S)
         index, stage, due_ns, start_ns = 0, "prepare", FIRST_PREPARE_NS, 0
+        self._session_event(0, "session_start")
         while index < len(trials):
             t = self.state_ticks.next_ns
             self.state_ticks.k += 1
+            if t >= self._next_clock_ns:
+                self._clock_offsets(t)
+                self._next_clock_ns += self._clock_period_ns
             self._devices_until(t)
             self._feed_game(t)
             control = t >= due_ns
@@ -547,6 +580,7 @@ class BatchSession:
                 elif stage == "start":
                     self._complete_ns = None
                     self.tracker.start_trial(index)
+                    self._session_event(t, "trial_start", trial.name)
                     self.runner.start_trial(index, trial.seed, t + LATENCY_NS)
                     stage, due_ns, start_ns = "run", t + timeout_ns, t
                 elif stage == "run":
@@ -559,6 +593,7 @@ class BatchSession:
                     )
                     stage, due_ns = "end", t
                 if stage == "end" and t >= due_ns:
+                    self._session_event(t, "trial_end", trial.name)
                     self.runner.end_trial()
                     self._close(trial, start_ns, t)
                     index, stage, due_ns = index + 1, "prepare", t + PREPARE_AFTER_END_NS
@@ -569,6 +604,7 @@ class BatchSession:
                 stage, due_ns = "end", max(t, self._complete_ns + END_AFTER_COMPLETE_NS)
             if state.running:
                 self._participant(state, t + LATENCY_NS)
+        self._session_event(self.state_ticks.next_ns, "session_end")
         return self.files
 
 

@@ -41,7 +41,9 @@ def test_batch_recording_has_the_live_channels_schemas_and_metadata(tmp_path: Pa
     (live,) = live_out.rglob("*.mcap")
     (batch,) = batch_out.rglob("*.mcap")
     assert channels(batch) == channels(live)
-    assert len(channels(live)) == 10
+    core = {"optitrack/pose", "eyetracker/gaze", "fusion/gaze", "fusion/tip", "game/state", "game/events",
+            "handle/events", "participant/gaze", "participant/tip", "participant/handle", "launcher/events"}
+    assert core <= channels(live).keys()
     live_meta, batch_meta = read_metadata(live), read_metadata(batch)
     assert live_meta.keys() == batch_meta.keys()
     for name in live_meta:

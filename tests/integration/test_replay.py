@@ -31,7 +31,6 @@ SPEEDS = (20.0, 5.0)
 DEVICE_STREAMS = ("optitrack/pose", "eyetracker/gaze", "handle/events")
 #: Until fusion and the game combine their inputs by t_ns (not by arrival order), what they compute
 #: from the same inputs depends on the processes' latencies. Remove once they do.
-ARRIVAL_ORDER = pytest.mark.xfail(reason="fusion/game combine inputs in arrival order", strict=False)
 
 
 def run(args: list[str], timeout_s: float = 90) -> subprocess.CompletedProcess[str]:
@@ -135,7 +134,6 @@ def test_the_replay_session_says_what_it_is(recordings: dict[float | str, Trial]
         assert config["roles"][role]["replay"]["file"] == str(original.path.resolve())
 
 
-@ARRIVAL_ORDER
 @pytest.mark.parametrize("speed", SPEEDS)
 def test_the_game_plays_the_same_trial(recordings: dict[float | str, Trial], speed: float) -> None:
     original, replay = recordings["original"], recordings[speed]
@@ -145,7 +143,7 @@ def test_the_game_plays_the_same_trial(recordings: dict[float | str, Trial], spe
 
 
 @pytest.mark.parametrize("speed", SPEEDS)
-@pytest.mark.parametrize("stream", ["fusion/tip", pytest.param("fusion/gaze", marks=ARRIVAL_ORDER)])
+@pytest.mark.parametrize("stream", ["fusion/tip", "fusion/gaze"])
 def test_fusion_computes_the_same_points(
     recordings: dict[float | str, Trial], speed: float, stream: str
 ) -> None:

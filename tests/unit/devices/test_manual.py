@@ -13,22 +13,20 @@ import pygame
 import pytest
 
 from devices.manual import (
-    GAME_POINTER,
     LEFT_BUTTON,
     RIGHT_BUTTON,
     TIP_Z_MM,
-    PointerSample,
-    PointerTracker,
     gaze_ray_from_pointer,
     handle_kinds,
     mouse_eye_mm,
     pose_from_pointer,
     run_keyboard_handle,
 )
+from game.pointer import PointerTracker
 from runtime.config import OPTITRACK_BACKENDS, SessionConfig, load_config, robot_geometry, screen_geometry
 from runtime.geometry import Pose, gaze_on_screen, look_rotation, tip_on_screen
-from runtime.keys import HANDLE_EVENTS
-from runtime.messages import HandleEvent
+from runtime.keys import GAME_POINTER, HANDLE_EVENTS
+from runtime.messages import HandleEvent, PointerSample
 from runtime.role import SessionInfo, make_context
 
 REPO = Path(__file__).resolve().parents[3]
