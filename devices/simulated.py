@@ -273,7 +273,9 @@ class SimulatedMocap:
         tip_world = to_world_m_many(self.screen, tip_track.at_many(block.t_ns[start:]))
         return np.asarray(tip_world - block.tip_offsets_m[start:] + block.noise_m[start:])
 
-    def sample_many(self, tip_track: PointTrackMany, t_ns: IntArray) -> tuple[Array, Array, NDArray[np.bool_]]:
+    def sample_many(
+        self, tip_track: PointTrackMany, t_ns: IntArray
+    ) -> tuple[Array, Array, NDArray[np.bool_]]:
         """:meth:`sample` at each of ``t_ns`` (in order, drawing the same noise as one call per
         sample): ``(positions_m (n, 3), orientations_xyzw (n, 4), valid (n,))``."""
         block = self.prepare_many(t_ns)

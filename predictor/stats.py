@@ -227,7 +227,7 @@ def dwells(trial: TrialData, object_id: str, lo_ns: int, hi_ns: int) -> list[tup
     positions, size = trial.objects[object_id]
     at = np.clip(np.searchsorted(trial.state_t_ns, t, side="right") - 1, 0, len(trial.state_t_ns) - 1)
     d = np.abs(trial.xy_mm[a:b] - positions[at])
-    on = (d <= LOOK_RADIUS_SIZES * size).all(axis=1)
+    on = np.asarray((d <= LOOK_RADIUS_SIZES * size).all(axis=1))
     valid = ~np.isnan(trial.xy_mm[a:b, 0])
     out: list[tuple[int, int]] = []
     start = last = None

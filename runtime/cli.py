@@ -192,7 +192,19 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("file", type=Path)
     replay.add_argument("--speed", type=float, default=1.0)
     replay.add_argument("--out", type=Path, help="record the replay under this directory")
-    replay.set_defaults(func=lazy("devices.replay", "replay_main", file="file", speed="speed", out="out"))
+    replay.add_argument("--session-id", help="the replay session's id (default: generated)")
+    replay.add_argument("--connect", nargs="+", help="more zenoh endpoints to connect to")
+    replay.set_defaults(
+        func=lazy(
+            "devices.replay",
+            "replay_main",
+            file="file",
+            speed="speed",
+            session_id="session_id",
+            connect="connect",
+            out_dir="out",
+        )
+    )
 
     calibrate = sub.add_parser("calibrate", help="tip and screen calibration from a recording")
     calibrate_sub = calibrate.add_subparsers(dest="what", required=True)

@@ -183,8 +183,19 @@ class Supervision:
     )
 
 
+class ReplayCheck:
+    """A device role whose ``backend: replay`` needs ``replay.file``."""
+
+    backend: str
+    replay: ReplaySection
+
+    def __post_init__(self) -> None:
+        if self.backend == "replay" and not self.replay.file:
+            raise ValueError("backend replay needs replay.file (the recording to take the samples from)")
+
+
 @dataclass(frozen=True)
-class OptitrackRole(Supervision):
+class OptitrackRole(ReplayCheck, Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=OPTITRACK_BACKENDS))
     rate_hz: float = field(default=120.0, metadata=doc("frame rate (simulated)", gt=0, le=1000))
     rigid_body: str | int = field(default="robot", metadata=doc("rigid body name or id to publish"))
@@ -196,7 +207,7 @@ class OptitrackRole(Supervision):
 
 
 @dataclass(frozen=True)
-class EyetrackerRole(Supervision):
+class EyetrackerRole(ReplayCheck, Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=EYETRACKER_BACKENDS))
     rate_hz: float = field(default=75.0, metadata=doc("sample rate (simulated)", gt=0, le=2000))
     replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
@@ -209,7 +220,7 @@ class SerialSection:
 
 
 @dataclass(frozen=True)
-class HandleRole(Supervision):
+class HandleRole(ReplayCheck, Supervision):
     backend: str = field(default="simulated", metadata=doc("device backend", choices=HANDLE_BACKENDS))
     serial: SerialSection = field(default_factory=SerialSection, metadata=doc("serial settings"))
     replay: ReplaySection = field(default_factory=ReplaySection, metadata=doc("replay settings"))
@@ -248,6 +259,13 @@ class RolesSection:
 
     def enabled(self) -> list[str]:
         return [name for name in ROLE_NAMES if getattr(self, name) is not None]
+
+    def replayed_from(self) -> str | None:
+        """The recording the device roles replay, if any does."""
+        for role in (self.optitrack, self.eyetracker, self.handle):
+            if role is not None and role.backend == "replay":
+                return role.replay.file
+        return None
 
     def supervision(self, name: str) -> Supervision:
         section = getattr(self, name, None)

@@ -8,6 +8,7 @@ rounding (the tests compare them to 1e-9).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from runtime.geometry import Array, Screen
 
@@ -118,7 +119,9 @@ def to_screen_mm_many(screen: Screen, world_m: Array) -> Array:
     return 1000.0 * np.stack([dot(d, screen.x_axis), dot(d, screen.y_axis), dot(d, screen.normal)], axis=-1)
 
 
-def intersect_many(screen: Screen, origin_m: Array, direction: Array) -> tuple[Array, Array, Array]:
+def intersect_many(
+    screen: Screen, origin_m: Array, direction: Array
+) -> tuple[Array, Array, NDArray[np.bool_]]:
     """Rays ``(n, 3)`` against the screen plane: ``(points_mm (n, 3), distance_mm (n,), hit (n,))``;
     rows without a hit (parallel, behind, zero direction) have ``hit`` false and NaN values."""
     norm = np.linalg.norm(direction, axis=-1)

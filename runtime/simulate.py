@@ -336,9 +336,18 @@ class BatchSession:
         for role in self.config.roles.enabled():
             own = (role, keys.CLOCK_STREAM)
             published = sorted(self._key(k) for k in (*ROLE_STREAMS.get(role, ()), own))
-            self._publish(own, ClockOffset(
-                t_ns=t_ns, role=role, host="batch", offset_ns=0, previous_offset_ns=0, rtt_ns=0, keys=published
-            ))
+            self._publish(
+                own,
+                ClockOffset(
+                    t_ns=t_ns,
+                    role=role,
+                    host="batch",
+                    offset_ns=0,
+                    previous_offset_ns=0,
+                    rtt_ns=0,
+                    keys=published,
+                ),
+            )
 
     def _session_event(self, t_ns: int, kind: str, detail: str = "") -> None:
         self._publish(keys.LAUNCHER_EVENTS, SessionEvent(t_ns=t_ns, kind=kind, detail=detail))  # type: ignore[arg-type]

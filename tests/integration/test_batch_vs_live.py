@@ -34,15 +34,30 @@ def test_batch_recording_has_the_live_channels_schemas_and_metadata(tmp_path: Pa
     live_out, batch_out = tmp_path / "live", tmp_path / "batch"
     result = subprocess.run(
         [sys.executable, "-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(live_out), "--no-view"],
-        capture_output=True, text=True, timeout=180, cwd=REPO, env=dict(os.environ, SDL_VIDEODRIVER="dummy"),
+        capture_output=True,
+        text=True,
+        timeout=180,
+        cwd=REPO,
+        env=dict(os.environ, SDL_VIDEODRIVER="dummy"),
     )
     assert result.returncode == 0, result.stderr[-3000:]
     run_study(study_jobs(load_config(REPO / "configs/ci.yaml"), 1, 1, 0, False, batch_out), 1, lambda d: None)
     (live,) = live_out.rglob("*.mcap")
     (batch,) = batch_out.rglob("*.mcap")
     assert channels(batch) == channels(live)
-    core = {"optitrack/pose", "eyetracker/gaze", "fusion/gaze", "fusion/tip", "game/state", "game/events",
-            "handle/events", "participant/gaze", "participant/tip", "participant/handle", "launcher/events"}
+    core = {
+        "optitrack/pose",
+        "eyetracker/gaze",
+        "fusion/gaze",
+        "fusion/tip",
+        "game/state",
+        "game/events",
+        "handle/events",
+        "participant/gaze",
+        "participant/tip",
+        "participant/handle",
+        "launcher/events",
+    }
     assert core <= channels(live).keys()
     live_meta, batch_meta = read_metadata(live), read_metadata(batch)
     assert live_meta.keys() == batch_meta.keys()

@@ -6,8 +6,6 @@ targets for the whole study.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from predictor.stats import measure, summarise

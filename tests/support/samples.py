@@ -47,6 +47,7 @@ SAMPLES: list[m.Message] = [
         to_place=19,
     ),
     m.GameEvent(t_ns=4, trial=0, kind="pick", object_id="stock/2", handle_seq=9),
+    m.PointerSample(t_ns=2, x_mm=10.0, y_mm=None, buttons=1, keys=("r", "space")),
     m.GazeSegment(t_ns=1, start_ns=2, end_ns=3, from_mm=(0.0, 0.0), to_mm=(1.0, 1.0)),
     m.TipSegment(t_ns=1, start_ns=2, end_ns=3, from_mm=(0.0, 0.0, 1.0), to_mm=(1.0, 1.0, 1.0)),
     m.HandleCommand(t_ns=1, at_ns=5, kind="trigger_down"),

@@ -94,17 +94,28 @@ def test_fusion_many_matches_on_pose_and_on_gaze() -> None:
     points, distance, hit, on = fusion.gaze_many(matrices, positions, origins, directions)
     for i, t in enumerate(TIMES):
         pose = RigidBodyPose(
-            t_ns=int(t), device_t_ns=0, frame_number=i, body_id=1, body_name="robot",
-            position_m=tuple(positions[i]), orientation_xyzw=tuple(quats[i]), mean_error_m=0.0, valid=True,
+            t_ns=int(t),
+            device_t_ns=0,
+            frame_number=i,
+            body_id=1,
+            body_name="robot",
+            position_m=tuple(positions[i]),
+            orientation_xyzw=tuple(quats[i]),
+            mean_error_m=0.0,
+            valid=True,
         )
         tp = fusion.on_pose(pose)
         np.testing.assert_allclose((tp.x_mm, tp.y_mm, tp.z_mm), tips[i], rtol=0, atol=1e-9)
         ray = GazeRay(
-            t_ns=int(t), device_t_ns=0, valid=bool(valid[i]),
+            t_ns=int(t),
+            device_t_ns=0,
+            valid=bool(valid[i]),
             origin_mm=tuple(origins[i]) if valid[i] else None,
             direction=tuple(directions[i]) if valid[i] else None,
         )
         sg = fusion.on_gaze(ray)
         assert sg.valid == hit[i] and sg.on_screen == on[i]
         if sg.valid:
-            np.testing.assert_allclose((sg.x_mm, sg.y_mm, sg.eye_distance_mm), (*points[i], distance[i]), atol=1e-9)
+            np.testing.assert_allclose(
+                (sg.x_mm, sg.y_mm, sg.eye_distance_mm), (*points[i], distance[i]), atol=1e-9
+            )

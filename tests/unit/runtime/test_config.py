@@ -46,7 +46,7 @@ BAD = [
     ),
     (
         "roles:\n  optitrack:\n    backend: vicon\n",
-        "bad.yaml:3: roles.optitrack.backend: got 'vicon'; allowed: 'simulated', 'natnet', 'replay'",
+        "bad.yaml:3: roles.optitrack.backend: got 'vicon'; allowed: 'simulated', 'natnet', 'mouse', 'replay'",
     ),
     (
         "roles:\n  optitrack:\n    natnet: {mode: broadcast}\n",

@@ -40,7 +40,12 @@ def test_layout_and_metadata(one_trial: tuple[Path, list[TrialDone]]) -> None:
     assert path.relative_to(out).parts == ("S01", "S01-batch-seed0", "00-trial1.mcap")
     assert done[0].completed and done[0].path == str(path)
     meta = read_metadata(path)["blockcopy.session"]
-    assert (meta["source"], meta["participant"], meta["trial_name"], meta["practice"]) == ("batch", "S01", "trial1", "false")
+    assert (meta["source"], meta["participant"], meta["trial_name"], meta["practice"]) == (
+        "batch",
+        "S01",
+        "trial1",
+        "false",
+    )
     assert meta["seed"] == str(trial_seed(0, 1, 0))
     config = json.loads(meta["config"])
     assert config["roles"]["participant"]["seed"] == participant_seed(0, 1) == 1
@@ -64,7 +69,12 @@ def test_streams_follow_the_live_semantics(one_trial: tuple[Path, list[TrialDone
             handles[rec.message.seq] = rec.message
         elif isinstance(rec.message, TipPosition | ScreenGaze):
             assert rec.message.source_seq == rec.message.seq  # one fused sample per device sample
-    for stream, rate in (("optitrack/pose", 120), ("eyetracker/gaze", 75), ("game/state", 60), ("fusion/tip", 120)):
+    for stream, rate in (
+        ("optitrack/pose", 120),
+        ("eyetracker/gaze", 75),
+        ("game/state", 60),
+        ("fusion/tip", 120),
+    ):
         span_s = (t_ns[stream][-1] - t_ns[stream][0]) / 1e9
         assert abs(len(t_ns[stream]) / span_s - rate) < 0.1, stream
     for stream, s in seqs.items():
