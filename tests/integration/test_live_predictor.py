@@ -1,0 +1,73 @@
+"""The live predictor in a real session: it predicts at gaze samples, the game highlights the
+prediction, and the online predictions agree with the offline pipeline's on >= 99 % of samples."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from predictor.agreement import offline_agreement
+from runtime.messages import GameState, IntentPrediction, ScreenGaze
+from runtime.recording import read_messages
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow
+
+
+def blockcopy(*args: str) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    return subprocess.run(
+        [sys.executable, "-m", "runtime.cli", *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("model")
+    sim = blockcopy(
+        "simulate", "--participants", "3", "--trials", "1", "--seed", "11", "--out", str(tmp / "sim")
+    )
+    assert sim.returncode == 0, sim.stderr[-2000:]
+    train = blockcopy("train", str(tmp / "sim"), "--out", str(tmp / "model"))
+    assert train.returncode == 0, train.stderr[-2000:]
+    return tmp / "model"
+
+
+def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> None:
+    run = blockcopy(
+        "run",
+        "configs/ci-predictor.yaml",
+        "--out",
+        str(tmp_path),
+        "--no-view",
+        "--set",
+        f"roles.predictor.model={model}",
+        "--set",
+        "session.time_scale=4",
+        "--set",
+        "session.duration_s=60",
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    (path,) = tmp_path.rglob("*.mcap")
+    msgs = list(read_messages(path))
+    intents = [r.message for r in msgs if isinstance(r.message, IntentPrediction)]
+    gaze = [r.message for r in msgs if isinstance(r.message, ScreenGaze)]
+    assert {i.action for i in intents} == {"pick", "place"}
+    assert len(intents) >= 0.9 * len(gaze)
+    for i in intents:
+        assert i.predicted_id == max(i.candidates, key=lambda c: c.probability).id
+        assert len(i.candidates) == (24 if i.action == "place" else len(i.candidates))
+    highlighted = [r.message.highlight_id for r in msgs if isinstance(r.message, GameState)]
+    assert sum(h is not None for h in highlighted) > 0.5 * len(highlighted)
+    agreement = offline_agreement(path, model)
+    assert agreement.same_action >= 0.98 * agreement.samples
+    assert agreement.agree >= 0.99 * agreement.same_action, agreement
