@@ -1,10 +1,12 @@
 # A whole simulated participant session: a practice trial and three data trials, as in the paper,
-# run 4x faster than real time so it ends in about two minutes. `make run` runs this.
+# run 5x faster than real time so it ends in about two minutes, with live intent prediction shown
+# in the game (the robot's view) and in the status table. `make run` runs this. The first run
+# trains the predictor's model on a simulated study and caches it (`model: auto`).
 session:
   study: blockcopy-demo
   participant: P01
   output_dir: recordings
-  time_scale: 4
+  time_scale: 5
   trials:
     - {name: practice, seed: 11, practice: true}
     - {name: trial1, seed: 12}
@@ -13,7 +15,7 @@ session:
 
 game:
   display: auto          # a window when a display exists, offscreen otherwise
-  show_prediction: false
+  show_prediction: true   # highlight the predicted target, as the robot would point at it
 
 roles:
   recorder:
@@ -23,3 +25,4 @@ roles:
   handle: {backend: simulated}
   fusion:
   participant: {profile: default, seed: 1}
+  predictor: {model: auto}

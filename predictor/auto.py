@@ -59,7 +59,8 @@ def train_auto_model(config: SessionConfig, model_dir: Path) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         config_file = Path(tmp) / "config.yaml"
-        config_file.write_text(config.to_yaml())
+        study = replace(config, roles=replace(config.roles, predictor=None))  # no live roles in a batch
+        config_file.write_text(study.to_yaml())
         status = simulate_main(
             participants=AUTO_PARTICIPANTS,
             trials=AUTO_TRIALS,

@@ -44,10 +44,17 @@ def _break_gaps(t_s: FloatArray, probabilities: FloatArray) -> tuple[FloatArray,
 
 
 def plot_profile(
-    t_s: FloatArray, ids: Sequence[str], probabilities: FloatArray, chosen_id: str, title: str, path: Path
+    t_s: FloatArray,
+    ids: Sequence[str],
+    probabilities: FloatArray,
+    chosen_id: str,
+    start_s: float,
+    title: str,
+    path: Path,
 ) -> None:
     """Each candidate's probability (``probabilities``: prediction x candidate, NaN where a
-    candidate is missing) against the time relative to the action (``t_s`` ≤ 0)."""
+    candidate is missing) against the time relative to the action (``t_s`` ≤ 0); the episode
+    started at ``start_s`` (< 0)."""
     fig, ax = plt.subplots(figsize=(8, 3.6))
     if len(t_s):
         t, p = _break_gaps(t_s, probabilities)
@@ -64,17 +71,19 @@ def plot_profile(
                 label=f"{ids[j]} (chosen)" if chosen else ids[j],
                 zorder=3 if chosen else 2,
             )
-        ax.legend(fontsize=7, loc="upper left", ncol=2)
+        ax.legend(fontsize=7, loc="best", ncol=2)
     else:
         ax.text(0.5, 0.5, "no online prediction in this episode", ha="center", transform=ax.transAxes)
     ax.axvline(0, color="black", lw=1.2)
+    ax.axvline(start_s, color="grey", lw=1, ls="--")
+    ax.annotate("start", (start_s, 0.0), xytext=(3, 3), textcoords="offset points", va="bottom", color="grey")
     ax.annotate("action", (0, 1.0), xytext=(-3, -3), textcoords="offset points", ha="right", va="top")
     ax.set(
         title=title,
         xlabel="time relative to the action (s)",
         ylabel="P(chosen)",
         ylim=(-0.02, 1.02),
-        xlim=(min(float(t_s.min()) if len(t_s) else -1.0, -0.5), 0.1),
+        xlim=(min(float(t_s.min()) if len(t_s) else start_s, start_s, -0.5) - 0.1, 0.1),
     )
     ax.grid(alpha=0.3)
     fig.tight_layout()

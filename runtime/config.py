@@ -307,8 +307,11 @@ class SessionConfig:
     source: str = field(default="<defaults>", compare=False, metadata=doc("internal"))
 
     def to_plain(self) -> dict[str, Any]:
+        """Plain values; roles that do not run are left out, as in a config file (where a role
+        listed without settings runs with its defaults)."""
         plain = to_plain(self)
         plain.pop("source", None)
+        plain["roles"] = {k: v for k, v in plain["roles"].items() if v is not None}
         return dict(plain)
 
     def to_yaml(self) -> str:

@@ -83,6 +83,8 @@ PREPARE_AFTER_END_NS = 200 * MS
 GAZE_BLOCK_STATES = 60
 #: Motion-capture samples prepared at once (recomputed from a new tip movement's start on).
 POSE_BLOCK = 120
+#: Poses kept between gaze blocks for fusion to pair gaze samples with (covers POSE_LAG_NS).
+POSES_KEPT = 16
 #: MCAP chunk size of batch recordings (fewer, larger chunks than live: nothing is flushed early).
 CHUNK_BYTES = 4 * 1024 * 1024
 PARTICIPANT_SEED_STRIDE = 1000
@@ -237,7 +239,7 @@ class BatchSession:
 
     def __init__(self, config: SessionConfig, out_dir: Path, report: Callable[[TrialDone], None]) -> None:
         from devices.eyetracker import SIM_DEVICE_OFFSET_NS as EYE_OFFSET
-        from devices.fusion import Fusion
+        from devices.fusion import POSE_LAG_NS, Fusion
         from devices.handle import SIM_DEVICE_OFFSET_NS as HANDLE_OFFSET
         from devices.optitrack import SIM_DEVICE_OFFSET_NS as MOCAP_OFFSET
         from devices.participant.model import SimulatedParticipant, load_population
@@ -272,6 +274,7 @@ class BatchSession:
             screen, robot, r.participant.eye_position_mm, traits.tracker_faults(), seed=2000 + seed
         )
         self.fusion = Fusion(screen, robot)
+        self._pose_lag_ns = POSE_LAG_NS
         self.runner = TrialRunner(game_params(config), self._on_game_event)
         self.body_name = str(r.optitrack.rigid_body)
         self.body_id = r.optitrack.rigid_body if isinstance(r.optitrack.rigid_body, int) else 1
@@ -441,12 +444,13 @@ class BatchSession:
         pose_t = np.concatenate([p[0] for p in self._poses])
         pose_r = np.concatenate([p[1] for p in self._poses])
         pose_p = np.concatenate([p[2] for p in self._poses])
-        at = np.searchsorted(pose_t, ts, side="right") - 1  # the newest pose fusion has received
+        # the pose fusion pairs with each gaze sample: the newest taken POSE_LAG_NS before it
+        at = np.searchsorted(pose_t, ts - self._pose_lag_ns, side="right") - 1
         known = at >= 0
         at = np.maximum(at, 0)
         points, distance, hit, on = self.fusion.gaze_many(pose_r[at], pose_p[at], origins, directions)
         hit &= known & valid
-        keep = max(0, len(pose_t) - 1)
+        keep = max(0, len(pose_t) - POSES_KEPT)
         self._poses = [(pose_t[keep:], pose_r[keep:], pose_p[keep:])]
         ray_first = self._next_seq(keys.EYETRACKER_GAZE, len(ts))
         gaze_first = self._next_seq(keys.FUSION_GAZE, len(ts))
@@ -502,7 +506,7 @@ class BatchSession:
         arrived = [m for m in self._inputs if m.t_ns + LATENCY_NS <= t_ns]
         if arrived:
             self._inputs = [m for m in self._inputs if m.t_ns + LATENCY_NS > t_ns]
-            self.runner.feed(list(arrived))
+            self.runner.feed(list(arrived), now_s=t_ns / 1e9)  # the game's hold runs on session time
 
     def _participant(self, state: GameState, t_ns: int) -> None:
         for command in self.participant.update(state, t_ns):
@@ -676,15 +680,18 @@ def run_study(
     progress = ctx.Queue()
     with ctx.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(progress,)) as pool:
         pending = pool.map_async(run_session, jobs, chunksize=1)
-        while True:
+        reported = 0
+        while not pending.ready():
             pending.wait(0.1)
             while not progress.empty():
                 report(progress.get())
-            if pending.ready():
-                break
+                reported += 1
         results = pending.get()
-        while not progress.empty():
-            report(progress.get())
+        # a report put just before its worker finished may still be in the queue's pipe
+        expected = sum(len(r.files) for r in results)
+        while reported < expected:
+            report(progress.get(timeout=30))
+            reported += 1
     return results
 
 

@@ -128,7 +128,7 @@ def test_the_replay_session_says_what_it_is(recordings: dict[float | str, Trial]
     assert float(meta["time_scale"]) == speed
     assert (meta["seed"], meta["trial_name"]) == (source["seed"], source["trial_name"])
     config = msgspec.json.decode(meta["config"])
-    assert config["roles"]["participant"] is None
+    assert config["roles"].get("participant") is None
     for role in ("optitrack", "eyetracker", "handle"):
         assert config["roles"][role]["backend"] == "replay"
         assert config["roles"][role]["replay"]["file"] == str(original.path.resolve())

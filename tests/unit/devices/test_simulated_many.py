@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from devices.fusion import Fusion
+from devices.fusion import POSE_LAG_NS, Fusion
 from devices.participant.tracks import GazeTrack, TipTrack
 from devices.simulated import SimulatedEyeTracker, SimulatedMocap, TrackerFaults
 from runtime.config import SessionConfig, robot_geometry, screen_geometry
@@ -91,7 +91,13 @@ def test_fusion_many_matches_on_pose_and_on_gaze() -> None:
     origins, directions, valid, _ = tracker.sample_many(gaze, rotations, translations, TIMES)
     matrices = fusion.pose_matrices(quats)
     tips = fusion.tips_many(matrices, positions)
-    points, distance, hit, on = fusion.gaze_many(matrices, positions, origins, directions)
+    # fusion pairs each gaze sample with the newest pose taken POSE_LAG_NS before it
+    at = np.searchsorted(TIMES, TIMES - POSE_LAG_NS, side="right") - 1
+    known = at >= 0
+    at = np.maximum(at, 0)
+    points, distance, hit, on = fusion.gaze_many(matrices[at], positions[at], origins, directions)
+    hit &= known
+    on &= known
     for i, t in enumerate(TIMES):
         pose = RigidBodyPose(
             t_ns=int(t),
