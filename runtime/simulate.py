@@ -536,6 +536,7 @@ class BatchSession:
             "seed": str(trial.seed),
             "practice": "true" if trial.practice else "false",
             "source": "batch",
+            "replayed_from": "",
             "time_scale": "inf",
             "epoch_ns": "0",
             "config": cfg.to_json(),
