@@ -80,6 +80,13 @@ class SessionSection:
     )
 
     def __post_init__(self) -> None:
+        if not self.participant or len(self.participant) > 32 or not all(
+            c.isalnum() or c in "-_" for c in self.participant
+        ):
+            raise ValueError(
+                f"participant {self.participant!r} must be a pseudonym of 1-32 letters, digits, '-' or '_'"
+                " (it names files and keys; never use a real name)"
+            )
         if self.session_id is not None and not all(c.isalnum() or c in "-_" for c in self.session_id):
             raise ValueError(f"session_id {self.session_id!r} must be letters, digits, '-' or '_'")
         names = [t.name for t in self.trials]
