@@ -12,13 +12,13 @@ import time
 from pathlib import Path
 
 import pytest
+from samples import SAMPLES
 
 from runtime import keys
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
 from runtime.messages import MAX_PAYLOAD_BYTES, GameEvent, RoleStatus, encode
 from runtime.recording import read_messages, read_metadata
-from samples import SAMPLES
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow

@@ -40,14 +40,30 @@ def test_killed_hung_and_recorder_crash_are_survived(tmp_path: Path) -> None:
     env = dict(os.environ, SDL_VIDEODRIVER="dummy")
     proc = subprocess.Popen(
         [
-            sys.executable, "-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(tmp_path), "--no-view",
-            "--set", "session.time_scale=5",
-            "--set", "roles.fusion.restart=on-failure",
-            "--set", "roles.fusion.backoff_s=0.1",
-            "--set", "roles.recorder.restart=on-failure",
-            "--set", "roles.recorder.backoff_s=0.1",
+            sys.executable,
+            "-m",
+            "runtime.cli",
+            "run",
+            "configs/ci.yaml",
+            "--out",
+            str(tmp_path),
+            "--no-view",
+            "--set",
+            "session.time_scale=5",
+            "--set",
+            "roles.fusion.restart=on-failure",
+            "--set",
+            "roles.fusion.backoff_s=0.1",
+            "--set",
+            "roles.recorder.restart=on-failure",
+            "--set",
+            "roles.recorder.backoff_s=0.1",
         ],
-        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         wait_for(lambda: list(tmp_path.rglob("00-trial1.mcap")), 40)
@@ -64,7 +80,7 @@ def test_killed_hung_and_recorder_crash_are_survived(tmp_path: Path) -> None:
         time.sleep(3)
         recorder_killed_at = clock.now_ns()
         os.kill(role_pid(session_json, "recorder"), signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=120)
+        _stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
