@@ -27,7 +27,7 @@ pytestmark = pytest.mark.slow
 #: A short trial: 2 × 4 cells of which 4 are placed (about 40 s of session time). The replays
 #: inherit the generous hang timeout: this test shares a 2-core machine with other sessions.
 SHORT_TRIAL = ["game.rows=2", "game.cols=4", "game.pre_completed=4", "session.hang_timeout_s=10"]
-SPEEDS = (20.0, 5.0)
+SPEEDS = (20.0, 1.0)
 DEVICE_STREAMS = ("optitrack/pose", "eyetracker/gaze", "handle/events")
 #: Until fusion and the game combine their inputs by t_ns (not by arrival order), what they compute
 #: from the same inputs depends on the processes' latencies. Remove once they do.
