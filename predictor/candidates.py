@@ -8,6 +8,7 @@ work on one :class:`~runtime.messages.GameState`: the state just before the acti
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 from runtime.messages import GameObject, GameState
 
@@ -30,6 +31,23 @@ class PlaceContext:
     complete: tuple[bool, ...]
 
 
+class Rules(Protocol):
+    """What the episodes need of a task's rules (:class:`BlockCopyRules`, ``GaipatRules``)."""
+
+    @property
+    def vap_sigma_mm(self) -> float:
+        """The VAP σ suited to the task's object sizes, used when the user gives none."""
+        ...
+
+    def pick(self, state: GameState) -> PickContext: ...
+
+    def place(self, state: GameState, held_type: int) -> PlaceContext: ...
+
+    def pick_is_low_chance(self, context: PickContext) -> bool: ...
+
+    def place_is_low_chance(self, context: PlaceContext) -> bool: ...
+
+
 def is_open_match(cell: GameObject, block_type: int) -> bool:
     return cell.kind == "cell" and cell.block_type == block_type and not cell.complete
 
@@ -38,6 +56,8 @@ def is_open_match(cell: GameObject, block_type: int) -> bool:
 class BlockCopyRules:
     """The paper's candidate sets: pick = the present stock pieces; place = every pattern cell."""
 
+    #: The paper's σ (its pieces on the screen are about 60 mm across).
+    vap_sigma_mm: float = 60.0
     #: A pick is low-chance when this many stock pieces are present and each has an open matching cell.
     low_chance_pick_candidates: int = 4
     #: A place is low-chance when the held piece's type matches this many open cells (inclusive).

@@ -9,13 +9,15 @@ import json
 import logging
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from predictor.breakdown import evaluate, evaluate_saved
 from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
-from predictor.evaluate import EvalConfig, compare_gap_fills, evaluate, evaluate_saved
+from predictor.evaluate import EvalConfig, compare_gap_fills
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles
@@ -26,6 +28,19 @@ from runtime.recording import RecordingError
 
 log = logging.getLogger(__name__)
 REPORT = "report.json"
+#: The paper's σ, used when neither the user nor the recordings' task rules give one.
+PAPER_SIGMA_MM = 60.0
+
+
+def resolve_sigma_mm(sigma_mm: float | None, dataset: Dataset) -> float:
+    """The user's σ, else the one the recordings' task rules suggest (GAIPAT: its blocks' size),
+    else the paper's."""
+    if sigma_mm is not None:
+        return sigma_mm
+    if dataset.vap_sigma_mm is None:
+        log.warning("recordings of different tasks: σ = the paper's %g mm", PAPER_SIGMA_MM)
+        return PAPER_SIGMA_MM
+    return dataset.vap_sigma_mm
 
 
 def train_main(
@@ -33,19 +48,21 @@ def train_main(
     out: Path,
     *,
     models: Sequence[str] = LEARNED,
-    sigma_mm: float = 60.0,
+    sigma_mm: float | None = None,
     window_s: float = 4.0,
     rate_hz: float = 75.0,
     gap_fill: str = "hold",
     seed: int = 0,
 ) -> int:
-    """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``."""
+    """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``.
+
+    ``sigma_mm`` None: the σ the recordings' task rules suggest (:func:`resolve_sigma_mm`)."""
     try:
-        params = FeatureParams(sigma_mm, window_s, rate_hz, gap_fill)
         unknown = [m for m in models if m not in LEARNED]
         if unknown:
             raise EvaluationError(f"cannot train {unknown}: trainable models are {list(LEARNED)}")
         dataset = load_dataset(recordings, rate_hz)
+        params = FeatureParams(resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, gap_fill)
         fitted: dict[str, dict[str, Any]] = {}
         with single_openmp():
             for action in ACTIONS:
@@ -73,7 +90,7 @@ def evaluate_main(
     *,
     max_prior_s: float = 4.0,
     compare_gaps: bool = True,
-    sigma_mm: float = 60.0,
+    sigma_mm: float | None = None,
     window_s: float = 4.0,
     rate_hz: float = 75.0,
     gap_fill: str = "hold",
@@ -83,6 +100,8 @@ def evaluate_main(
 
     ``protocol``: ``kfold5``, ``participant`` or ``both`` (cross-validation); ignored with ``model``
     (a directory written by :func:`train_main`), whose report's only protocol is ``model``.
+    ``sigma_mm`` None: the σ the recordings' task rules suggest (:func:`resolve_sigma_mm`); with
+    ``model``, the model's own σ.
     """
     out = Path(out)
     try:
@@ -93,7 +112,8 @@ def evaluate_main(
             model,
             max_prior_s,
             compare_gaps,
-            FeatureParams(sigma_mm, window_s, rate_hz, gap_fill),
+            sigma_mm,
+            FeatureParams(PAPER_SIGMA_MM, window_s, rate_hz, gap_fill),
             seed,
             out,
         )
@@ -120,6 +140,7 @@ def _run(
     model: Path | None,
     max_prior_s: float,
     compare_gaps: bool,
+    sigma_mm: float | None,
     params: FeatureParams,
     seed: int,
     out: Path,
@@ -133,6 +154,8 @@ def _run(
     t0 = time.perf_counter()
     dataset = load_dataset(recordings, params.rate_hz)
     load_s = time.perf_counter() - t0
+    if model is None:
+        params = replace(params, sigma_mm=resolve_sigma_mm(sigma_mm, dataset))
     config = EvalConfig(params, max_prior_s, MODELS, seed=seed)
     report: dict[str, Any] = {
         "dataset": dataset.summary(),

@@ -57,6 +57,10 @@ class TrialInfo:
     trial_name: str
     practice: bool
     source: str
+    #: How gaze was recorded (GAIPAT: ``remote`` or ``head_mounted``; empty when not given).
+    setup: str = ""
+    #: The whole ``blockcopy.session`` metadata (task rules read e.g. GAIPAT's ``steps``).
+    metadata: dict[str, str] = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_metadata(cls, path: Path, meta: dict[str, str]) -> TrialInfo:
@@ -76,6 +80,8 @@ class TrialInfo:
             trial_name=meta.get("trial_name", ""),
             practice=meta.get("practice", "false").lower() == "true",
             source=meta.get("source", ""),
+            setup=meta.get("setup", ""),
+            metadata=dict(meta),
         )
 
 
@@ -143,12 +149,17 @@ class Dataset:
     trials: tuple[TrialSeries, ...]
     episodes: tuple[Episode, ...]
     rate_hz: float
+    #: The VAP σ the recordings' task rules suggest (None when their rules disagree).
+    vap_sigma_mm: float | None = None
 
     def of(self, action: Action) -> list[Episode]:
         return [e for e in self.episodes if e.action == action]
 
     def participant(self, episode: Episode) -> str:
         return self.trials[episode.trial].info.participant
+
+    def setup(self, episode: Episode) -> str:
+        return self.trials[episode.trial].info.setup
 
     def summary(self) -> dict[str, object]:
         return {

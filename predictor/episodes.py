@@ -1,4 +1,5 @@
-"""Cutting a trial's events into pick and place episodes (the rules are in :mod:`predictor.dataset`)."""
+"""Cutting a trial's events into pick and place episodes (the rules are in :mod:`predictor.dataset`;
+the candidate sets in :mod:`predictor.candidates` and :mod:`predictor.gaipat_rules`)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from predictor.candidates import BlockCopyRules
+from predictor.candidates import BlockCopyRules, Rules
 from predictor.dataset import DEFAULT_RATE_HZ, Dataset, Episode, TrialSeries, _Streams, load_trial
 from predictor.errors import DatasetError
+from predictor.gaipat_rules import GaipatRules
 from runtime.messages import GameEvent, GameState
 from runtime.recording import find_recordings
 
@@ -36,7 +38,7 @@ class _StateLookup:
         return self._states[max(bisect.bisect_left(self._t, t_ns) - 1, 0)]
 
 
-def trial_episodes(trial: TrialSeries, streams: _Streams, index: int, rules: BlockCopyRules) -> list[Episode]:
+def trial_episodes(trial: TrialSeries, streams: _Streams, index: int, rules: Rules) -> list[Episode]:
     """Every pick and place episode of one trial, in time order."""
     states = _StateLookup(streams.states)
     cursor = _Cursor(start_ns=int(trial.t_ns[0]))
@@ -64,12 +66,12 @@ def _window(trial: TrialSeries, start_ns: int, action_ns: int) -> tuple[int, int
 
 
 def _pick(
-    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: BlockCopyRules
+    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: Rules
 ) -> Episode | None:
     ctx = rules.pick(state)
     if ev.object_id not in ctx.candidates:
         log.warning(
-            "%s: pick of %r at %d ns is not a present stock piece %s; episode skipped",
+            "%s: pick of %r at %d ns is not a pick candidate %s; episode skipped",
             trial.info.path,
             ev.object_id,
             ev.t_ns,
@@ -94,7 +96,7 @@ def _pick(
 
 
 def _place(
-    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: BlockCopyRules
+    trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: Rules
 ) -> Episode | None:
     held_type = state.held.block_type if state.held is not None else None
     if held_type is None and cursor.pick is not None:
@@ -104,7 +106,17 @@ def _place(
         return None
     ctx = rules.place(state, held_type)
     if ev.object_id not in ctx.candidates:
-        raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
+        if not any(o.id == ev.object_id and o.kind == "cell" for o in state.objects):
+            raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
+        # A task may leave cells out (GAIPAT: complete ones, those above an open one).
+        log.warning(
+            "%s: place on %r at %d ns is not a place candidate %s; episode skipped",
+            trial.info.path,
+            ev.object_id,
+            ev.t_ns,
+            ctx.candidates,
+        )
+        return None
     start, end = _window(trial, cursor.start_ns, ev.t_ns)
     return Episode(
         action="place",
@@ -119,26 +131,40 @@ def _place(
     )
 
 
+def rules_for(meta: dict[str, str]) -> Rules:
+    """The task rules of a recording, from its metadata: ``source: gaipat`` -> :class:`GaipatRules`
+    (with its figure's ``steps``), anything else -> :class:`BlockCopyRules`."""
+    if meta.get("source") == "gaipat":
+        return GaipatRules.from_metadata(meta)
+    return BlockCopyRules()
+
+
 def load_dataset(
     paths: Iterable[Path | str],
     rate_hz: float = DEFAULT_RATE_HZ,
-    rules: BlockCopyRules | None = None,
+    rules: Rules | None = None,
     include_practice: bool = False,
 ) -> Dataset:
-    """Every non-practice trial found under ``paths`` (files or directories), and its episodes."""
-    rules = rules or BlockCopyRules()
+    """Every non-practice trial found under ``paths`` (files or directories), and its episodes.
+
+    ``rules``: the candidate rules for every recording; None chooses them per recording
+    (:func:`rules_for`)."""
     trials: list[TrialSeries] = []
     episodes: list[Episode] = []
+    sigmas: set[float] = set()
     files = find_recordings(paths)
     for path in files:
         trial, streams = load_trial(path, rate_hz)
         if trial.info.practice and not include_practice:
             continue
-        episodes.extend(trial_episodes(trial, streams, len(trials), rules))
+        trial_rules = rules or rules_for(trial.info.metadata)
+        sigmas.add(trial_rules.vap_sigma_mm)
+        episodes.extend(trial_episodes(trial, streams, len(trials), trial_rules))
         trials.append(trial)
     if not episodes:
         raise DatasetError(f"no episodes in {len(files)} recording(s) under {[str(p) for p in paths]}")
-    return Dataset(tuple(trials), tuple(episodes), rate_hz)
+    sigma = sigmas.pop() if len(sigmas) == 1 else None
+    return Dataset(tuple(trials), tuple(episodes), rate_hz, sigma)
 
 
-__all__ = ["DEFAULT_RATE_HZ", "load_dataset", "trial_episodes"]
+__all__ = ["DEFAULT_RATE_HZ", "load_dataset", "rules_for", "trial_episodes"]

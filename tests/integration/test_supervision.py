@@ -99,6 +99,8 @@ def test_killed_hung_and_recorder_crash_are_survived(tmp_path: Path) -> None:
     died = next(e for e in session_events if e.kind == "role_died")
     hung = next(e for e in session_events if e.kind == "role_hung")
     scale = info["time_scale"]
+    print(f"death detected after {(died.t_ns - killed_at) / scale / 1e6:.0f} ms")
+    print(f"hang detected after {(hung.t_ns - hung_at) / scale / 1e6:.0f} ms")
     assert (died.t_ns - killed_at) / scale < 1e9, "death detected within 1 s"
     assert (hung.t_ns - hung_at) / scale < 1.5e9, "hang detected within 1 s (+ kill and report)"
     # what the crash lost: from the last message kept in the first file to the kill
