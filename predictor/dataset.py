@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Literal, TypeAlias
 
 import numpy as np
+from mcap.reader import make_reader
 from numpy.typing import NDArray
 
 from predictor.candidates import PickContext, PlaceContext
@@ -187,9 +188,24 @@ class _Streams:
     events: list[GameEvent] = field(default_factory=list)
 
 
+def _stream_topics(path: Path) -> list[str] | None:
+    """The recording's channels this module reads (None: no summary, read every channel)."""
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception as err:  # the mcap reader raises many types on corrupt input
+            raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
+    if summary is None:
+        return None
+    ends = (GAZE_STREAM, STATE_STREAM, EVENTS_STREAM)
+    return [c.topic for c in summary.channels.values() if c.topic.endswith(ends)]
+
+
 def _read_streams(path: Path) -> _Streams:
+    # Only the three channels, in file order (each stream is sorted below): decoding every channel
+    # in log-time order took about three times as long.
     streams = _Streams()
-    for rec in read_messages(path):
+    for rec in read_messages(path, _stream_topics(path), log_time_order=False):
         msg = rec.message
         if rec.key.endswith(GAZE_STREAM) and isinstance(msg, ScreenGaze):
             streams.gaze.append(msg)

@@ -7,25 +7,32 @@ scored with the window moved back one sample at a time up to ``max_prior_s``.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from joblib import Parallel, delayed
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.errors import EvaluationError
-from predictor.fast import FastPipeline
-from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
+from predictor.models import LEARNED, MODELS, FeatureParams, fit_model, make_model, single_openmp
 from predictor.protocols import splits
 from predictor.rows import RowSet, build_rows
-from predictor.scoring import EpisodeGrid, SharedFeatures
+from predictor.scoring import EpisodeGrid, SweepScorer
 
 log = logging.getLogger(__name__)
 
-#: Feature values per batch of shifts (bounds memory to ~50 MB of float64 rows per batch).
-BATCH_FLOATS = 6_000_000
+#: Feature values per batch of shifts (bounds memory to ~64 MB of float32 features per batch).
+BATCH_FLOATS = 16_000_000
+#: Below this many (row, shift) windows per protocol the folds run in this process: starting worker
+#: processes would cost more than they save.
+PARALLEL_MIN_WINDOWS = 1_000_000
+#: Where the restricted SVM is also scored on every candidate, to measure what the restriction changes.
+RESTRICTION_CHECK_S = (0.0, 1.0, 2.0, 3.0, 4.0)
 #: Episodes per fold whose prediction profiles are kept for plotting.
 N_EXAMPLES = 1
 
@@ -39,6 +46,10 @@ class EvalConfig:
     models: tuple[str, ...] = MODELS
     n_folds: int = 5
     seed: int = 0
+    #: At t_prior > 0, score the SVM only on candidates that can be chosen (see docs/predictor.md).
+    restrict_svm: bool = True
+    #: Worker processes for the folds (joblib's convention: -1 = one per core).
+    n_jobs: int = -1
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.models if m not in MODELS]
@@ -62,16 +73,49 @@ class SweepResult:
     score_s: float = 0.0
     #: Example prediction profiles: episode index -> (shifts, candidates) SVM (or first model) scores.
     examples: dict[int, NDArray[np.float64]] = field(default_factory=dict)
+    #: The restricted SVM against the full one at ``RESTRICTION_CHECK_S`` (None: not restricted).
+    restriction: Restriction | None = None
+
+
+@dataclass
+class Restriction:
+    """Counts at each checked shift: episodes, equal argmax, correct with all candidates scored,
+    correct with only the valid ones scored."""
+
+    shifts: list[int]
+    n: NDArray[np.int64]
+    agree: NDArray[np.int64]
+    correct_full: NDArray[np.int64]
+    correct_restricted: NDArray[np.int64]
+
+    @classmethod
+    def empty(cls, shifts: list[int]) -> Restriction:
+        return cls(shifts, *(np.zeros(len(shifts), dtype=np.int64) for _ in range(4)))
+
+    def add(self, other: Restriction) -> None:
+        for name in ("n", "agree", "correct_full", "correct_restricted"):
+            getattr(self, name)[:] += getattr(other, name)
+
+    def report(self, rate_hz: float) -> dict[str, Any]:
+        n = np.maximum(self.n, 1)
+        return {
+            "enabled": True,
+            "t_prior_s": [round(s / rate_hz, 6) for s in self.shifts],
+            "agreement": (self.agree / n).round(6).tolist(),
+            "accuracy_full": (self.correct_full / n).round(6).tolist(),
+            "accuracy_restricted": (self.correct_restricted / n).round(6).tolist(),
+        }
 
 
 def fit_models(
     rows: RowSet, train_rows: NDArray[np.int64], config: EvalConfig, action: Action
 ) -> dict[str, Any]:
     """Every configured model fitted on the t_prior = 0 windows of ``train_rows``."""
-    X, y = rows.X(0, train_rows), rows.y[train_rows]
+    X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
     with single_openmp():
         return {
-            name: make_model(name, action, config.features, config.seed).fit(X, y) for name in config.models
+            name: fit_model(name, action, config.features, X, y, groups, config.seed)
+            for name in config.models
         }
 
 
@@ -82,13 +126,19 @@ def score_sweep(
     n_shifts: int,
     seed: int = 0,
     examples: dict[int, NDArray[np.float64]] | None = None,
+    restriction: Restriction | None = None,
 ) -> tuple[dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
     """Correct predictions per model and shift for the test episodes, and the SVM's per-object
     chosen/not-chosen correctness at shift 0 (threshold P = 0.5). Shifts are scored in batches so
-    each model sees one large array (per-call overheads, e.g. one pass per tree, are paid once)."""
+    each model sees one large array (per-call overheads, e.g. one pass per tree, are paid once).
+
+    With ``restriction`` (and an SVM), the SVM scores only the valid candidates (:attr:`RowSet.valid`)
+    at shifts > 0, the others get P = 0; shift 0 and the shifts of ``restriction.shifts`` are also
+    scored in full, and ``restriction`` counts how often that changes the episode's prediction."""
     grid = EpisodeGrid.of(rows.episode[test_rows], rows.y[test_rows], seed)
-    fast = {n: FastPipeline.from_pipeline(m) for n, m in models.items() if n == "svm"}
-    shared = SharedFeatures(models, fast)
+    scorer = SweepScorer(rows, test_rows, models)
+    restricted = restriction is not None and "svm" in models
+    valid = rows.valid[test_rows] if restricted else None
     correct = {n: np.zeros((n_shifts, len(grid.label_pos)), dtype=bool) for n in models}
     object_correct = np.zeros(len(test_rows), dtype=bool)
     n = len(test_rows)
@@ -98,44 +148,117 @@ def score_sweep(
     example_eps: list[int] = (
         [int(e) for e in np.unique(rows.episode[test_rows])[:N_EXAMPLES]] if examples is not None else []
     )
-    for e in example_eps:
-        if examples is not None:
-            examples[int(e)] = np.zeros((n_shifts, int((rows.episode == e).sum())))
-    for first in range(0, n_shifts, batch):
-        shifts = range(first, min(first + batch, n_shifts))
-        X = np.vstack([rows.X(s, test_rows) for s in shifts])
+    masks = {e: rows.episode[test_rows] == e for e in example_eps}
+    if examples is not None:
+        for e in example_eps:
+            examples[e] = np.zeros((n_shifts, int(masks[e].sum())))
+    # shift 0 on its own: every candidate is scored there (per-object accuracy, the restriction check)
+    batches = [range(0, 1), *(range(f, min(f + batch, n_shifts)) for f in range(1, n_shifts, batch))]
+    for shifts in batches:
+        if not len(shifts):
+            continue
         with single_openmp():
-            batch_scores = shared.scores(X)
+            batch_scores = scorer.scores(shifts, None if shifts[0] == 0 else valid)
         for name, s_all in batch_scores.items():
             for k, shift in enumerate(shifts):
-                correct[name][shift] = grid.correct(s_all[k * n : (k + 1) * n])
+                s_k = s_all[k * n : (k + 1) * n]
+                if name == "svm" and valid is not None and shift == 0:
+                    s_k = np.where(valid, s_k, 0.0)  # what the sweep uses; the full scores are checked
+                correct[name][shift] = grid.correct(s_k)
                 if name == profiled and examples is not None:
                     for e in example_eps:
-                        examples[int(e)][shift] = s_all[k * n : (k + 1) * n][rows.episode[test_rows] == e]
-            if first == 0 and name == "svm":
+                        examples[e][shift] = s_k[masks[e]]
+            if shifts[0] == 0 and name == "svm":
                 object_correct = (s_all[:n] >= 0.5) == (rows.y[test_rows] == 1)
+    if restricted and restriction is not None and valid is not None:
+        _check_restriction(scorer, grid, valid, restriction)
     return correct, object_correct
 
 
-def cross_validate(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> SweepResult:
-    """Every fold of ``protocol``: fit at t_prior = 0 on the training episodes, sweep the test ones."""
-    participants = [dataset.participant(e) for e in rows.episodes]
-    n_eps, n_shifts = len(rows.episodes), config.max_shift + 1
-    correct = {n: np.zeros((n_shifts, n_eps), dtype=bool) for n in config.models}
-    object_correct = np.zeros(len(rows.y), dtype=bool)
-    result = SweepResult(correct, object_correct)
-    for train_eps, test_eps in splits(protocol, participants, config.n_folds, config.seed):
+def _check_restriction(
+    scorer: SweepScorer, grid: EpisodeGrid, valid: NDArray[np.bool_], restriction: Restriction
+) -> None:
+    """Score the SVM on every candidate at ``restriction.shifts`` and count what the restriction changes."""
+    full = scorer.scores(restriction.shifts, names=("svm",))["svm"]
+    n = len(valid)
+    for k in range(len(restriction.shifts)):
+        s_full = full[k * n : (k + 1) * n]
+        p_full = grid.predict(s_full)
+        p_restricted = grid.predict(np.where(valid, s_full, 0.0))
+        restriction.n[k] += len(p_full)
+        restriction.agree[k] += int((p_full == p_restricted).sum())
+        restriction.correct_full[k] += int((p_full == grid.label_pos).sum())
+        restriction.correct_restricted[k] += int((p_restricted == grid.label_pos).sum())
+
+
+@dataclass(frozen=True)
+class _FoldOutcome:
+    test_eps: NDArray[np.int64]
+    test_rows: NDArray[np.int64]
+    correct: dict[str, NDArray[np.bool_]]
+    object_correct: NDArray[np.bool_]
+    examples: dict[int, NDArray[np.float64]]
+    restriction: Restriction | None
+    fit_s: float
+    score_s: float
+
+
+def _fold(
+    rows: RowSet,
+    train_eps: NDArray[np.int64],
+    test_eps: NDArray[np.int64],
+    config: EvalConfig,
+    one_thread: bool,
+) -> _FoldOutcome:
+    """Fit at t_prior = 0 on the training episodes, sweep the test ones. ``one_thread``: in a worker
+    process, BLAS too gets one thread (the workers already use every core)."""
+    with threadpool_limits(limits=1) if one_thread else threadpool_limits(limits=None):
         train_rows, test_rows = rows.rows_of(train_eps), rows.rows_of(test_eps)
         t0 = time.perf_counter()
         models = fit_models(rows, train_rows, config, rows.action)
         t1 = time.perf_counter()
-        fold_correct, fold_obj = score_sweep(rows, test_rows, models, n_shifts, config.seed, result.examples)
-        result.fit_s += t1 - t0
-        result.score_s += time.perf_counter() - t1
-        for name, c in fold_correct.items():
-            correct[name][:, np.sort(test_eps)] = c
-        object_correct[test_rows] = fold_obj
+        n_shifts = config.max_shift + 1
+        restriction = None
+        if config.restrict_svm and "svm" in models:
+            checks = sorted({round(t * config.features.rate_hz) for t in RESTRICTION_CHECK_S})
+            restriction = Restriction.empty([s for s in checks if s < n_shifts])
+        examples: dict[int, NDArray[np.float64]] = {}
+        correct, obj = score_sweep(rows, test_rows, models, n_shifts, config.seed, examples, restriction)
+    return _FoldOutcome(
+        test_eps, test_rows, correct, obj, examples, restriction, t1 - t0, time.perf_counter() - t1
+    )
+
+
+def cross_validate(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> SweepResult:
+    """Every fold of ``protocol``: fit at t_prior = 0 on the training episodes, sweep the test ones.
+    Folds run in worker processes (``config.n_jobs``) when the sweep is large enough."""
+    participants = [dataset.participant(e) for e in rows.episodes]
+    n_eps, n_shifts = len(rows.episodes), config.max_shift + 1
+    folds = list(splits(protocol, participants, config.n_folds, config.seed))
+    parallel = config.n_jobs != 1 and len(rows.y) * n_shifts >= PARALLEL_MIN_WINDOWS
+    jobs = (delayed(_fold)(rows, train, test, config, parallel) for train, test in folds)
+    if parallel:
+        outcomes = Parallel(n_jobs=min(_cores(config.n_jobs), len(folds)), backend="loky")(jobs)
+    else:
+        outcomes = [f(*a, **kw) for f, a, kw in jobs]
+    correct = {n: np.zeros((n_shifts, n_eps), dtype=bool) for n in config.models}
+    result = SweepResult(correct, np.zeros(len(rows.y), dtype=bool))
+    for fold in outcomes:
+        for name, c in fold.correct.items():
+            correct[name][:, np.sort(fold.test_eps)] = c
+        result.object_correct[fold.test_rows] = fold.object_correct
+        result.examples.update(fold.examples)
+        result.fit_s += fold.fit_s
+        result.score_s += fold.score_s
+        if fold.restriction is not None:
+            if result.restriction is None:
+                result.restriction = Restriction.empty(fold.restriction.shifts)
+            result.restriction.add(fold.restriction)
     return result
+
+
+def _cores(n_jobs: int) -> int:
+    return max(1, (os.cpu_count() or 1) + 1 + n_jobs if n_jobs < 0 else n_jobs)
 
 
 def action_report(rows: RowSet, result: SweepResult, rate_hz: float) -> dict[str, Any]:
@@ -168,6 +291,9 @@ def action_report(rows: RowSet, result: SweepResult, rate_hz: float) -> dict[str
             "sd": float(np.std([e.duration_ns for e in eps]) / 1e9),
         },
         "timing_s": {"fit": round(result.fit_s, 3), "score": round(result.score_s, 3)},
+        "svm_restriction": (
+            result.restriction.report(rate_hz) if result.restriction is not None else {"enabled": False}
+        ),
     }
     return report
 
@@ -196,16 +322,23 @@ def compare_gap_fills(
     dataset: Dataset,
     config: EvalConfig,
     fills: tuple[str, ...],
-    models: tuple[str, ...] = ("svm", "boost", "dwell"),
+    models: tuple[str, ...] = ("svm", "dwell"),
 ) -> dict[str, Any]:
-    """Accuracy at t_prior = 0 (5-fold over episodes) for each way of filling tracking gaps."""
+    """Accuracy at t_prior = 0 (5-fold over episodes) for each way of filling tracking gaps: the
+    paper's SVM and the dwell baseline (every candidate scored: at t_prior = 0 nothing is restricted)."""
     out: dict[str, Any] = {}
     for fill in fills:
         params = FeatureParams(
             config.features.sigma_mm, config.features.window_s, config.features.rate_hz, fill
         )
         cfg = EvalConfig(
-            params, 0.0, tuple(m for m in models if m in config.models), config.n_folds, config.seed
+            params,
+            0.0,
+            tuple(m for m in models if m in config.models),
+            config.n_folds,
+            config.seed,
+            restrict_svm=False,
+            n_jobs=config.n_jobs,
         )
         for action in ACTIONS:
             rows = build_rows(dataset, action, params.window, 0)

@@ -19,9 +19,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.model_selection import StratifiedGroupKFold
 from sklearn.pipeline import Pipeline
 from sklearn.svm import SVC
 from threadpoolctl import threadpool_limits
@@ -131,6 +133,41 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
     if name == "dwell":
         return Dwell(action=action, **base)
     raise EvaluationError(f"unknown model {name!r}, expected one of {list(MODELS)}")
+
+
+#: Share of a training set's episodes held out to fit the SVM's sigmoid (see :func:`fit_model`).
+CALIBRATION_SHARE = 0.2
+
+
+def calibration_split(
+    y: NDArray[np.int64], groups: NDArray[np.int64] | None, random_state: int = 0
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(fit rows, calibration rows): about ``1 - CALIBRATION_SHARE`` of the episodes for the SVC
+    and the rest for its sigmoid, stratified by label and grouped by episode (``groups``), so an
+    episode's candidates stay on one side. Without groups every row is its own group."""
+    g = np.arange(len(y)) if groups is None else np.asarray(groups)
+    folds = StratifiedGroupKFold(round(1 / CALIBRATION_SHARE), shuffle=True, random_state=random_state)
+    fit_rows, cal_rows = next(folds.split(np.zeros(len(y)), y, g))
+    return fit_rows.astype(np.int64), cal_rows.astype(np.int64)
+
+
+def fit_model(
+    name: str,
+    action: Action,
+    params: FeatureParams,
+    X: FloatArray,
+    y: NDArray[np.int64],
+    groups: NDArray[np.int64] | None = None,
+    random_state: int = 0,
+) -> Any:
+    """A model fitted for cross-validated evaluation. The SVM's Platt sigmoid is fitted on one
+    held-out split (:func:`calibration_split`) instead of :func:`make_model`'s inner 3-fold CV: one
+    SVC fit (on ~80 % of the training episodes) instead of four; the same sigmoid, on held-out
+    decision values as libsvm's Platt scaling."""
+    model = make_model(name, action, params, random_state)
+    if name == "svm":
+        model.set_params(svm__cv=[calibration_split(y, groups, random_state)], svm__ensemble=True)
+    return model.fit(X, y)
 
 
 def scores(model: Any, X: FloatArray) -> FloatArray:

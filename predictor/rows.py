@@ -41,6 +41,14 @@ class RowSet:
         win = seg[:, :, end - self.window : end].reshape(len(seg), -1)
         return np.hstack([win, extra.astype(np.float32)])
 
+    @property
+    def valid(self) -> NDArray[np.bool_]:
+        """Rows of candidates that can be chosen: a stock piece with an open matching cell (pick), an
+        open cell of the held piece's type (place); read from the context columns."""
+        if self.action == "pick":
+            return self.extra[:, 0] > 0
+        return (self.extra[:, 0] > 0) & (self.extra[:, 1] == 0)
+
     def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
         """Row indices of the given episodes (sorted, so episodes stay contiguous)."""
         return np.flatnonzero(np.isin(self.episode, episodes))

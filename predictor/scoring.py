@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -9,9 +10,11 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.pipeline import Pipeline
 
-from predictor.fast import FastPipeline
+from predictor.fast import FastCalibratedSVC, FastPipeline
 from predictor.models import scores
+from predictor.rows import RowSet
 from predictor.series import FloatArray
+from predictor.sweep import ProfileSweep
 
 TIE_JITTER = 1e-9
 
@@ -53,34 +56,73 @@ def row_scores(model: Any, X: FloatArray, fast: FastPipeline | None = None) -> F
     return fast.proba(X) if fast is not None else scores(model, X)
 
 
-class SharedFeatures:
-    """Scores several pipelines on the same rows, computing each distinct first step once (the SVM
-    and the boosting model share their profile transformer)."""
+def _features_key(model: Any) -> tuple[str, tuple[tuple[str, Any], ...]] | None:
+    if not isinstance(model, Pipeline):
+        return None
+    first = model.steps[0][1]
+    return type(first).__qualname__, tuple(sorted(first.get_params().items()))
 
-    def __init__(self, models: dict[str, Any], fast: dict[str, FastPipeline]) -> None:
+
+class SweepScorer:
+    """Scores several models on the test rows at any set of shifts. Pipelines sharing a first step
+    (the SVM and the boosting model share their profile transformer) get its output computed once,
+    from a :class:`~predictor.sweep.ProfileSweep` when the gap filling allows; the SVM runs on the
+    fast path (:mod:`predictor.fast`), optionally on some rows only (the others score 0)."""
+
+    def __init__(self, rows: RowSet, test_rows: NDArray[np.int64], models: dict[str, Any]) -> None:
+        self.rows = rows
+        self.test_rows = test_rows
         self.models = models
-        self.fast = fast
+        self.fast = {n: FastCalibratedSVC.from_fitted(m[-1]) for n, m in models.items() if n == "svm"}
+        self.sweeps: dict[Any, ProfileSweep | None] = {}
+        for model in models.values():
+            key = _features_key(model)
+            if key is not None and key not in self.sweeps:
+                self.sweeps[key] = ProfileSweep.of(rows, test_rows, model.steps[0][1])
 
-    @staticmethod
-    def _key(model: Any) -> tuple[str, tuple[tuple[str, Any], ...]] | None:
-        if not isinstance(model, Pipeline):
-            return None
-        first = model.steps[0][1]
-        return type(first).__qualname__, tuple(sorted(first.get_params().items()))
+    def _raw(self, shifts: Sequence[int]) -> FloatArray:
+        return np.vstack([self.rows.X(s, self.test_rows) for s in shifts])
 
-    def scores(self, X: FloatArray) -> dict[str, FloatArray]:
+    def _features(self, key: Any, model: Pipeline, shifts: Sequence[int]) -> FloatArray:
+        sweep = self.sweeps[key]
+        if sweep is None:
+            return np.asarray(model.steps[0][1].transform(self._raw(shifts)))
+        return np.vstack([sweep.at(s) for s in shifts])
+
+    def scores(
+        self,
+        shifts: Sequence[int],
+        svm_rows: NDArray[np.bool_] | None = None,
+        names: Sequence[str] | None = None,
+    ) -> dict[str, FloatArray]:
+        """Per model (``names``, default all), the scores of the test rows at each shift
+        (shift-major). ``svm_rows``: score the SVM on these test rows only, the others get P = 0."""
         cache: dict[Any, FloatArray] = {}
+        raw: FloatArray | None = None
         out: dict[str, FloatArray] = {}
-        for name, model in self.models.items():
-            key = self._key(model)
+        for name in self.models if names is None else names:
+            model = self.models[name]
+            key = _features_key(model)
             if key is None:
-                out[name] = row_scores(model, X)
+                raw = self._raw(shifts) if raw is None else raw
+                out[name] = row_scores(model, raw)
                 continue
             if key not in cache:
-                cache[key] = model.steps[0][1].transform(X)
+                cache[key] = self._features(key, model, shifts)
             feats = cache[key]
             if name in self.fast:
-                out[name] = self.fast[name].svm.proba(feats)
+                out[name] = self._svm(self.fast[name], feats, len(shifts), svm_rows)
             else:
                 out[name] = np.asarray(model[1:].predict_proba(feats))[:, 1]
+        return out
+
+    @staticmethod
+    def _svm(
+        fast: FastCalibratedSVC, feats: FloatArray, n_shifts: int, rows: NDArray[np.bool_] | None
+    ) -> FloatArray:
+        if rows is None:
+            return fast.proba(feats)
+        keep = np.tile(rows, n_shifts)
+        out = np.zeros(len(feats))
+        out[keep] = fast.proba(feats[keep])
         return out

@@ -3,24 +3,19 @@ intact, and every role counts what it rejected."""
 
 from __future__ import annotations
 
-import json
-import os
 import random
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from samples import SAMPLES
+from sessions import running_session
 
 from runtime import keys
 from runtime.bus import Bus, BusSettings
-from runtime.clock import SessionClock
 from runtime.messages import MAX_PAYLOAD_BYTES, GameEvent, RoleStatus, encode
 from runtime.recording import read_messages, read_metadata
 
-REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 
 
@@ -40,32 +35,20 @@ def garbage(rng: random.Random, key_type: str) -> bytes:
 
 
 def test_spray_every_key(tmp_path: Path) -> None:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(tmp_path), "--no-view"],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
     rng = random.Random(5)
     sent = 0
     statuses: dict[str, RoleStatus] = {}
-    try:
-        deadline = time.monotonic() + 40
-        while not list(tmp_path.rglob("*.mcap")):
-            assert time.monotonic() < deadline and proc.poll() is None
-            time.sleep(0.1)
-        info = json.loads(next(tmp_path.rglob("session.json")).read_text())
-        settings = BusSettings(info["session_id"], tuple(info["connect"]))
-        with Bus(settings, "intruder", SessionClock(info["epoch_ns"], info["time_scale"])) as bus:
+    with running_session("configs/ci.yaml", tmp_path) as session:
+        session.wait_for_file()
+        info = session.info
+        settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]
+        with Bus(settings, "intruder", session.clock) as bus:
             bus.subscribe(bus.keys.all_status, RoleStatus, lambda s: statuses.__setitem__(s.role, s))
             targets = [(bus.keys.data(*rs), t) for rs, t in keys.STREAM_TYPES.items()]
             targets += [(bus.keys.data("nobody", "nothing"), "none"), (bus.keys.control, "SessionControl")]
             pubs = {key: bus.session.declare_publisher(key) for key, _ in targets}
             end = time.monotonic() + 5
-            while time.monotonic() < end and proc.poll() is None:
+            while time.monotonic() < end and session.proc.poll() is None:
                 key, key_type = rng.choice(targets)
                 pubs[key].put(garbage(rng, key_type))
                 sent += 1
@@ -74,11 +57,8 @@ def test_spray_every_key(tmp_path: Path) -> None:
             counted = {
                 role: sum(v for k, v in s.counters.items() if "rejected" in k) for role, s in statuses.items()
             }
-        _, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, stderr[-3000:]
+        status, stderr = session.finish(timeout_s=120)
+    assert status == 0, stderr[-3000:]
     assert sent > 500
     for role in ("recorder", "game", "fusion", "participant"):
         assert counted.get(role, 0) > 0, (role, counted)

@@ -3,31 +3,16 @@ prediction, and the online predictions agree with the offline pipeline's on >= 9
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from sessions import blockcopy
 
 from predictor.agreement import offline_agreement
 from runtime.messages import GameState, IntentPrediction, ScreenGaze
 from runtime.recording import read_messages
 
-REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
-
-
-def blockcopy(*args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    return subprocess.run(
-        [sys.executable, "-m", "runtime.cli", *args],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 @pytest.fixture(scope="module")

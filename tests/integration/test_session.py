@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -15,11 +13,11 @@ from pathlib import Path
 import jsonschema
 import pytest
 from mcap.reader import make_reader
+from sessions import REPO, blockcopy, running_session
 
 from runtime.messages import GameEvent, HandleEvent
 from runtime.recording import read_messages, read_metadata
 
-REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 
 EXPECTED_RATES_HZ = {
@@ -30,18 +28,6 @@ EXPECTED_RATES_HZ = {
     "game/state": 60.0,
 }
 EVENT_CHANNELS = {"handle/events", "game/events", "participant/gaze", "participant/tip", "participant/handle"}
-
-
-def blockcopy(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    return subprocess.run(
-        [sys.executable, "-m", "runtime.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-        cwd=REPO,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -144,36 +130,15 @@ def test_recording_is_valid_mcap_with_valid_schemas(
 
 
 def test_interrupt_stops_every_process_and_leaves_a_valid_recording(tmp_path: Path) -> None:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "runtime.cli",
-            "run",
-            "configs/ci.yaml",
-            "--out",
-            str(tmp_path),
-            "--no-view",
-            "--set",
-            "session.time_scale=2",
-        ],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.monotonic() + 40
-    while time.monotonic() < deadline and not list(tmp_path.rglob("*.mcap")):
-        time.sleep(0.2)
-    time.sleep(3)
-    session_json = next(tmp_path.rglob("session.json"))
-    proc.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    _, stderr = proc.communicate(timeout=10)
-    assert time.monotonic() - t0 < 5
-    assert proc.returncode != 0
+    with running_session("configs/ci.yaml", tmp_path, "session.time_scale=2") as session:
+        session.wait_for_file()
+        time.sleep(3)
+        session_json = session.session_json
+        session.proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        status, stderr = session.finish(timeout_s=10)
+        assert time.monotonic() - t0 < 5
+    assert status != 0
     assert "interrupted" in stderr
     leftovers = subprocess.run(["pgrep", "-f", str(session_json)], capture_output=True, text=True)
     assert leftovers.stdout.strip() == ""

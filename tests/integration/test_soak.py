@@ -3,42 +3,26 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from sessions import blockcopy, overrides
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages, read_metadata
 
-REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
 TRIALS = "[" + ", ".join(f"{{name: soak{i}, seed: {100 + i}}}" for i in range(5)) + "]"
 
 
 def test_ten_session_minutes_without_a_gap(tmp_path: Path) -> None:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "runtime.cli",
-            "run",
-            "configs/ci.yaml",
-            "--out",
-            str(tmp_path),
-            "--no-view",
-            "--set",
-            "session.time_scale=10",
-            "--set",
-            f"session.trials={TRIALS}",
-        ],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
+    result = blockcopy(
+        "run",
+        "configs/ci.yaml",
+        "--out",
+        str(tmp_path),
+        "--no-view",
+        *overrides("session.time_scale=10", f"session.trials={TRIALS}"),
         timeout=400,
     )
     assert result.returncode == 0, result.stderr[-3000:]

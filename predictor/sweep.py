@@ -1,0 +1,68 @@
+"""The profile features of every shift of the t_prior sweep, from one pass over each row's segment.
+
+For ``hold`` and ``zero`` gap filling, the window ending ``s`` samples before the action has the
+same VAP as the slice of the gap-filled whole segment, except at a gap that opens the window: inside
+the window nothing precedes it, so it is no attention, while the whole segment holds the value from
+before. So the segment is filled and turned into VAP once, and each shift is a slice with the
+samples before the first valid one of the window set to zero: bit for bit what
+:class:`~predictor.features.PickProfile` / :class:`~predictor.features.PlaceProfile` compute from
+the window (``tests/unit/predictor/test_predictor_sweep.py``). ``interpolate`` also depends on the
+window's end, so it takes the transformer's own path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from predictor.features import PickProfile, PlaceProfile, best_partner
+from predictor.rows import RowSet
+from predictor.series import GAP_FILLERS, FloatArray, vap
+
+#: Gap fillings whose window profile is a masked slice of the segment's profile.
+SLICEABLE = ("hold", "zero")
+
+
+@dataclass(frozen=True)
+class ProfileSweep:
+    """``profile`` (rows, channels, L) VAP of the filled segments; ``first_valid`` (rows, channels,
+    L) the index of the first valid sample at or after each position (L if none; ``None`` for
+    ``zero``, where a gap is no attention anyway); ``extra`` the context columns."""
+
+    action: str
+    profile: NDArray[np.float32]
+    first_valid: NDArray[np.int32] | None
+    extra: NDArray[np.float32]
+    window: int
+
+    @classmethod
+    def of(cls, rows: RowSet, test_rows: NDArray[np.int64], features: Any) -> ProfileSweep | None:
+        """The sweep of ``test_rows`` for a fitted features step; ``None`` when it cannot be sliced."""
+        if not isinstance(features, PickProfile | PlaceProfile) or features.gap_fill not in SLICEABLE:
+            return None
+        if features.window != rows.window:
+            return None
+        seg = rows.segments[test_rows]
+        profile = vap(GAP_FILLERS[features.gap_fill](seg), np.float32(features.sigma_mm))
+        first_valid = _first_valid(seg) if features.gap_fill == "hold" else None
+        return cls(rows.action, profile, first_valid, rows.extra[test_rows].astype(np.float32), rows.window)
+
+    def at(self, shift: int) -> FloatArray:
+        """The features step's output for the windows ending ``shift`` samples before the action."""
+        start = self.profile.shape[2] - shift - self.window
+        p = self.profile[:, :, start : start + self.window]
+        if self.first_valid is not None:
+            lead = np.arange(start, start + self.window) < self.first_valid[:, :, start, None]
+            p = np.where(lead, np.float32(0.0), p)
+        if self.action == "pick":
+            return np.hstack([p[:, 0], best_partner(p[:, 1:])])
+        return np.hstack([p[:, 0], self.extra])
+
+
+def _first_valid(seg: NDArray[np.float32]) -> NDArray[np.int32]:
+    n = seg.shape[-1]
+    pos = np.where(np.isnan(seg), n, np.arange(n, dtype=np.int32)).astype(np.int32)
+    return np.flip(np.minimum.accumulate(np.flip(pos, -1), axis=-1), -1)

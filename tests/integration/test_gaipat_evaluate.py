@@ -1,0 +1,76 @@
+"""Intent prediction on real people: six GAIPAT participants imported, then evaluated with
+participants held out, as a user runs it (``blockcopy import gaipat`` then ``blockcopy evaluate``).
+
+The data are read from ``/work/shared/data/gaipat`` at test time and never committed; the test is
+skipped when they are absent.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from devices.gaipat import import_gaipat_main
+from predictor.cli import evaluate_main
+from predictor.gaipat_rules import GAIPAT_SIGMA_MM
+
+DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "gaipat"
+#: Three remote and three head-mounted participants, sitting and standing.
+PARTICIPANTS = ["6581999", "19379603", "30587763", "6184491", "21053630", "245213"]
+MAX_PRIOR_S = 0.2
+
+pytestmark = pytest.mark.skipif(
+    not (DATA / "setup").is_dir() or not (DATA / "participants").is_dir(),
+    reason=f"the GAIPAT data are not at {DATA} (expected setup/ and participants/ there)",
+)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    root = tmp_path_factory.mktemp("gaipat")
+    assert import_gaipat_main(DATA, root / "rec", PARTICIPANTS) == 0
+    status = evaluate_main(
+        [root / "rec"], root / "eval", "participant", max_prior_s=MAX_PRIOR_S, compare_gaps=False
+    )
+    assert status == 0
+    assert (root / "eval" / "accuracy_participant.png").stat().st_size > 0
+    return json.loads((root / "eval" / "report.json").read_text())
+
+
+def test_report_shape(report: dict) -> None:
+    assert list(report["protocols"]) == ["participant"]
+    assert report["features"]["sigma_mm"] == GAIPAT_SIGMA_MM  # the GAIPAT rules' σ, not the paper's
+    assert sorted(report["dataset"]["participants"]) == sorted(PARTICIPANTS)
+    n_shifts = round(MAX_PRIOR_S * report["features"]["rate_hz"]) + 1
+    for action in ("pick", "place"):
+        block = report["protocols"]["participant"][action]
+        assert len(block["t_prior_s"]) == n_shifts
+        assert set(block["accuracy"]) == {"svm", "boost", "nearest", "dwell"}
+        assert all(len(acc) == n_shifts for acc in block["accuracy"].values())
+        assert block["n_episodes"] > 200
+
+
+def test_per_setup_block(report: dict) -> None:
+    for action in ("pick", "place"):
+        block = report["protocols"]["participant"][action]
+        setups = block["per_setup"]
+        assert set(setups) == {"remote", "head_mounted"}
+        assert sum(s["n_episodes"] for s in setups.values()) == block["n_episodes"]
+        for s in setups.values():
+            assert set(s["accuracy"]) == set(block["accuracy"])
+            assert 0 < s["chance"] <= 1
+
+
+def test_figure_aware_pick_candidates(report: dict) -> None:
+    pick = report["protocols"]["participant"]["pick"]
+    # Only the blocks the figure still needs compete (median 5), not all ~19 free blocks.
+    assert pick["chance_uniform"] > 0.2
+
+
+def test_model_beats_chance(report: dict) -> None:
+    for action in ("pick", "place"):
+        block = report["protocols"]["participant"][action]
+        for setup in block["per_setup"].values():
+            assert setup["accuracy"]["svm"][0] > setup["chance"] + 0.1, (action, setup)

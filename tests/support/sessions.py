@@ -1,0 +1,106 @@
+"""Running real sessions from tests: `blockcopy` as a subprocess, as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from runtime.clock import SessionClock
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def blockcopy(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    """Run ``blockcopy ARGS`` to the end (offscreen)."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    return subprocess.run(
+        [sys.executable, "-m", "runtime.cli", *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def overrides(*settings: str) -> list[str]:
+    """``--set`` flags for ``key=value`` strings."""
+    return [flag for s in settings for flag in ("--set", s)]
+
+
+@dataclass
+class RunningSession:
+    """A ``blockcopy run`` in progress."""
+
+    proc: subprocess.Popen[str]
+    out: Path
+
+    def wait_for_file(self, pattern: str = "*.mcap", timeout_s: float = 40) -> Path:
+        deadline = time.monotonic() + timeout_s
+        while not (found := sorted(self.out.rglob(pattern))):
+            assert self.proc.poll() is None, self.proc.stderr.read() if self.proc.stderr else "exited"
+            assert time.monotonic() < deadline, f"no {pattern} after {timeout_s} s"
+            time.sleep(0.05)
+        return found[0]
+
+    @property
+    def session_json(self) -> Path:
+        return self.wait_for_file("session.json")
+
+    @property
+    def info(self) -> dict[str, object]:
+        return dict(json.loads(self.session_json.read_text()))
+
+    @property
+    def clock(self) -> SessionClock:
+        info = self.info
+        return SessionClock(int(info["epoch_ns"]), float(info["time_scale"]))  # type: ignore[arg-type]
+
+    def role_pid(self, role: str) -> int | None:
+        """The pid of the session's ``role`` process (None while there is not exactly one)."""
+        out = subprocess.run(
+            ["pgrep", "-f", f"runtime.role {role} {self.session_json}"], capture_output=True, text=True
+        ).stdout.split()
+        return int(out[0]) if len(out) == 1 else None
+
+    def finish(self, timeout_s: float = 180) -> tuple[int, str]:
+        """Wait for the end; (exit status, stderr)."""
+        _, stderr = self.proc.communicate(timeout=timeout_s)
+        return self.proc.returncode, stderr
+
+
+@contextmanager
+def running_session(config: str, out: Path, *settings: str) -> Iterator[RunningSession]:
+    """Start ``blockcopy run CONFIG --out OUT`` with ``--set`` overrides; killed if left running."""
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "runtime.cli",
+            "run",
+            config,
+            "--out",
+            str(out),
+            "--no-view",
+            *overrides(*settings),
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        yield RunningSession(proc, out)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
