@@ -133,8 +133,8 @@ def score_sweep(
     each model sees one large array (per-call overheads, e.g. one pass per tree, are paid once).
 
     With ``restriction`` (and an SVM), the SVM scores only the valid candidates (:attr:`RowSet.valid`)
-    at shifts > 0, the others get P = 0; shift 0 and the shifts of ``restriction.shifts`` are also
-    scored in full, and ``restriction`` counts how often that changes the episode's prediction."""
+    at shifts > 0, the others get P = 0; shift 0 is scored in full (the exact model), and at
+    ``restriction.shifts`` the SVM is also scored in full to count what the restriction changes."""
     grid = EpisodeGrid.of(rows.episode[test_rows], rows.y[test_rows], seed)
     scorer = SweepScorer(rows, test_rows, models)
     restricted = restriction is not None and "svm" in models
@@ -152,7 +152,7 @@ def score_sweep(
     if examples is not None:
         for e in example_eps:
             examples[e] = np.zeros((n_shifts, int(masks[e].sum())))
-    # shift 0 on its own: every candidate is scored there (per-object accuracy, the restriction check)
+    # shift 0 on its own: every candidate is scored there (the exact model, per-object accuracy)
     batches = [range(0, 1), *(range(f, min(f + batch, n_shifts)) for f in range(1, n_shifts, batch))]
     for shifts in batches:
         if not len(shifts):
@@ -162,15 +162,13 @@ def score_sweep(
         for name, s_all in batch_scores.items():
             for k, shift in enumerate(shifts):
                 s_k = s_all[k * n : (k + 1) * n]
-                if name == "svm" and valid is not None and shift == 0:
-                    s_k = np.where(valid, s_k, 0.0)  # what the sweep uses; the full scores are checked
                 correct[name][shift] = grid.correct(s_k)
                 if name == profiled and examples is not None:
                     for e in example_eps:
                         examples[e][shift] = s_k[masks[e]]
             if shifts[0] == 0 and name == "svm":
                 object_correct = (s_all[:n] >= 0.5) == (rows.y[test_rows] == 1)
-    if restricted and restriction is not None and valid is not None:
+    if restriction is not None and valid is not None:
         _check_restriction(scorer, grid, valid, restriction)
     return correct, object_correct
 
