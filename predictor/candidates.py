@@ -39,6 +39,11 @@ class Rules(Protocol):
         """The VAP σ suited to the task's object sizes, used when the user gives none."""
         ...
 
+    @property
+    def gap_fill(self) -> str:
+        """How tracking gaps are read (:data:`predictor.series.GAP_FILLS`) when the user gives none."""
+        ...
+
     def pick(self, state: GameState) -> PickContext: ...
 
     def place(self, state: GameState, held_type: int) -> PlaceContext: ...
@@ -58,6 +63,8 @@ class BlockCopyRules:
 
     #: The paper's σ (its pieces on the screen are about 60 mm across).
     vap_sigma_mm: float = 60.0
+    #: A gap is mostly a blink or a short loss: the gaze target holds (docs/predictor.md).
+    gap_fill: str = "hold"
     #: A pick is low-chance when this many stock pieces are present and each has an open matching cell.
     low_chance_pick_candidates: int = 4
     #: A place is low-chance when the held piece's type matches this many open cells (inclusive).

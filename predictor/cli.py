@@ -30,6 +30,8 @@ log = logging.getLogger(__name__)
 REPORT = "report.json"
 #: The paper's σ, used when neither the user nor the recordings' task rules give one.
 PAPER_SIGMA_MM = 60.0
+#: Our default reading of tracking gaps (docs/predictor.md), when nothing else gives one.
+PAPER_GAP_FILL = "hold"
 
 
 def resolve_sigma_mm(sigma_mm: float | None, dataset: Dataset) -> float:
@@ -43,6 +45,11 @@ def resolve_sigma_mm(sigma_mm: float | None, dataset: Dataset) -> float:
     return dataset.vap_sigma_mm
 
 
+def resolve_gap_fill(gap_fill: str | None, dataset: Dataset) -> str:
+    """The user's gap filling, else the one the recordings' task rules suggest, else ``hold``."""
+    return gap_fill or dataset.gap_fill or PAPER_GAP_FILL
+
+
 def train_main(
     recordings: list[Path],
     out: Path,
@@ -51,18 +58,21 @@ def train_main(
     sigma_mm: float | None = None,
     window_s: float = 4.0,
     rate_hz: float = 75.0,
-    gap_fill: str = "hold",
+    gap_fill: str | None = None,
     seed: int = 0,
 ) -> int:
     """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``.
 
-    ``sigma_mm`` None: the σ the recordings' task rules suggest (:func:`resolve_sigma_mm`)."""
+    ``sigma_mm``, ``gap_fill`` None: what the recordings' task rules suggest (:func:`resolve_sigma_mm`,
+    :func:`resolve_gap_fill`)."""
     try:
         unknown = [m for m in models if m not in LEARNED]
         if unknown:
             raise EvaluationError(f"cannot train {unknown}: trainable models are {list(LEARNED)}")
         dataset = load_dataset(recordings, rate_hz)
-        params = FeatureParams(resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, gap_fill)
+        params = FeatureParams(
+            resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, resolve_gap_fill(gap_fill, dataset)
+        )
         fitted: dict[str, dict[str, Any]] = {}
         with single_openmp():
             for action in ACTIONS:
@@ -93,15 +103,15 @@ def evaluate_main(
     sigma_mm: float | None = None,
     window_s: float = 4.0,
     rate_hz: float = 75.0,
-    gap_fill: str = "hold",
+    gap_fill: str | None = None,
     seed: int = 0,
 ) -> int:
     """Evaluate on ``recordings`` and write ``out``/report.json and plots.
 
     ``protocol``: ``kfold5``, ``participant`` or ``both`` (cross-validation); ignored with ``model``
     (a directory written by :func:`train_main`), whose report's only protocol is ``model``.
-    ``sigma_mm`` None: the σ the recordings' task rules suggest (:func:`resolve_sigma_mm`); with
-    ``model``, the model's own σ.
+    ``sigma_mm``, ``gap_fill`` None: what the recordings' task rules suggest (:func:`resolve_sigma_mm`,
+    :func:`resolve_gap_fill`); with ``model``, the model's own.
     """
     out = Path(out)
     try:
@@ -113,7 +123,8 @@ def evaluate_main(
             max_prior_s,
             compare_gaps,
             sigma_mm,
-            FeatureParams(PAPER_SIGMA_MM, window_s, rate_hz, gap_fill),
+            gap_fill,
+            FeatureParams(PAPER_SIGMA_MM, window_s, rate_hz, PAPER_GAP_FILL),
             seed,
             out,
         )
@@ -141,6 +152,7 @@ def _run(
     max_prior_s: float,
     compare_gaps: bool,
     sigma_mm: float | None,
+    gap_fill: str | None,
     params: FeatureParams,
     seed: int,
     out: Path,
@@ -155,7 +167,9 @@ def _run(
     dataset = load_dataset(recordings, params.rate_hz)
     load_s = time.perf_counter() - t0
     if model is None:
-        params = replace(params, sigma_mm=resolve_sigma_mm(sigma_mm, dataset))
+        params = replace(
+            params, sigma_mm=resolve_sigma_mm(sigma_mm, dataset), gap_fill=resolve_gap_fill(gap_fill, dataset)
+        )
     config = EvalConfig(params, max_prior_s, MODELS, seed=seed)
     report: dict[str, Any] = {
         "dataset": dataset.summary(),

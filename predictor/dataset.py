@@ -152,6 +152,8 @@ class Dataset:
     rate_hz: float
     #: The VAP σ the recordings' task rules suggest (None when their rules disagree).
     vap_sigma_mm: float | None = None
+    #: The gap filling the recordings' task rules suggest (None when their rules disagree).
+    gap_fill: str | None = None
 
     def of(self, action: Action) -> list[Episode]:
         return [e for e in self.episodes if e.action == action]

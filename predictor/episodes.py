@@ -151,20 +151,20 @@ def load_dataset(
     (:func:`rules_for`)."""
     trials: list[TrialSeries] = []
     episodes: list[Episode] = []
-    sigmas: set[float] = set()
+    hints: set[tuple[float, str]] = set()
     files = find_recordings(paths)
     for path in files:
         trial, streams = load_trial(path, rate_hz)
         if trial.info.practice and not include_practice:
             continue
         trial_rules = rules or rules_for(trial.info.metadata)
-        sigmas.add(trial_rules.vap_sigma_mm)
+        hints.add((trial_rules.vap_sigma_mm, trial_rules.gap_fill))
         episodes.extend(trial_episodes(trial, streams, len(trials), trial_rules))
         trials.append(trial)
     if not episodes:
         raise DatasetError(f"no episodes in {len(files)} recording(s) under {[str(p) for p in paths]}")
-    sigma = sigmas.pop() if len(sigmas) == 1 else None
-    return Dataset(tuple(trials), tuple(episodes), rate_hz, sigma)
+    sigma, fill = hints.pop() if len(hints) == 1 else (None, None)
+    return Dataset(tuple(trials), tuple(episodes), rate_hz, sigma, fill)
 
 
 __all__ = ["DEFAULT_RATE_HZ", "load_dataset", "rules_for", "trial_episodes"]

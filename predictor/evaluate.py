@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,9 +28,9 @@ log = logging.getLogger(__name__)
 
 #: Feature values per batch of shifts (bounds memory to ~64 MB of float32 features per batch).
 BATCH_FLOATS = 16_000_000
-#: Below this many (row, shift) windows per protocol the folds run in this process: starting worker
-#: processes would cost more than they save.
-PARALLEL_MIN_WINDOWS = 1_000_000
+#: Below this many candidate rows the folds run in this process: starting worker processes (about
+#: 2 s each) would cost more than they save. The 16 x 3 study has 2,988 pick and 21,888 place rows.
+PARALLEL_MIN_ROWS = 2_000
 #: Where the restricted SVM is also scored on every candidate, to measure what the restriction changes.
 RESTRICTION_CHECK_S = (0.0, 1.0, 2.0, 3.0, 4.0)
 #: Episodes per fold whose prediction profiles are kept for plotting.
@@ -47,7 +47,7 @@ class EvalConfig:
     n_folds: int = 5
     seed: int = 0
     #: At t_prior > 0, score the SVM only on candidates that can be chosen (see docs/predictor.md).
-    restrict_svm: bool = True
+    restrict_svm: bool = False
     #: Worker processes for the folds (joblib's convention: -1 = one per core).
     n_jobs: int = -1
 
@@ -229,16 +229,29 @@ def _fold(
 
 def cross_validate(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> SweepResult:
     """Every fold of ``protocol``: fit at t_prior = 0 on the training episodes, sweep the test ones.
-    Folds run in worker processes (``config.n_jobs``) when the sweep is large enough."""
+    Folds run in worker processes (``config.n_jobs``) when there are enough rows."""
     participants = [dataset.participant(e) for e in rows.episodes]
-    n_eps, n_shifts = len(rows.episodes), config.max_shift + 1
     folds = list(splits(protocol, participants, config.n_folds, config.seed))
-    parallel = config.n_jobs != 1 and len(rows.y) * n_shifts >= PARALLEL_MIN_WINDOWS
-    jobs = (delayed(_fold)(rows, train, test, config, parallel) for train, test in folds)
-    if parallel:
-        outcomes = Parallel(n_jobs=min(_cores(config.n_jobs), len(folds)), backend="loky")(jobs)
-    else:
-        outcomes = [f(*a, **kw) for f, a, kw in jobs]
+    return _merge(rows, config, _run_folds([(rows, train, test, config) for train, test in folds]))
+
+
+_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig]
+
+
+def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
+    """:func:`_fold` for each job, in one pool of worker processes when that pays."""
+    if not jobs:
+        return []
+    n_jobs = jobs[0][3].n_jobs
+    parallel = n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= PARALLEL_MIN_ROWS
+    if not parallel:
+        return [_fold(*job, one_thread=False) for job in jobs]
+    pool = Parallel(n_jobs=min(_cores(n_jobs), len(jobs)), backend="loky")
+    return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
+
+
+def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> SweepResult:
+    n_eps, n_shifts = len(rows.episodes), config.max_shift + 1
     correct = {n: np.zeros((n_shifts, n_eps), dtype=bool) for n in config.models}
     result = SweepResult(correct, np.zeros(len(rows.y), dtype=bool))
     for fold in outcomes:
@@ -323,29 +336,30 @@ def compare_gap_fills(
     models: tuple[str, ...] = ("svm", "dwell"),
 ) -> dict[str, Any]:
     """Accuracy at t_prior = 0 (5-fold over episodes) for each way of filling tracking gaps: the
-    paper's SVM and the dwell baseline (every candidate scored: at t_prior = 0 nothing is restricted)."""
-    out: dict[str, Any] = {}
+    paper's SVM and the dwell baseline. Every fold of every fill and action runs in one pool."""
+    participants = {a: [dataset.participant(e) for e in dataset.of(a)] for a in ACTIONS}
+    keys: list[tuple[str, Action, RowSet, EvalConfig, int]] = []
+    jobs: list[_Job] = []
     for fill in fills:
-        params = FeatureParams(
-            config.features.sigma_mm, config.features.window_s, config.features.rate_hz, fill
-        )
-        cfg = EvalConfig(
-            params,
-            0.0,
-            tuple(m for m in models if m in config.models),
-            config.n_folds,
-            config.seed,
-            restrict_svm=False,
-            n_jobs=config.n_jobs,
-        )
+        params = replace(config.features, gap_fill=fill)
+        chosen = tuple(m for m in models if m in config.models)
+        cfg = replace(config, features=params, max_prior_s=0.0, models=chosen, restrict_svm=False)
         for action in ACTIONS:
             rows = build_rows(dataset, action, params.window, 0)
-            result = cross_validate(dataset, rows, "kfold5", cfg)
-            low = np.array([e.low_chance for e in rows.episodes], dtype=bool)
-            out.setdefault(fill, {})[action] = {
-                n: {"all": float(c[0].mean()), "low_chance": float(c[0, low].mean()) if low.any() else None}
-                for n, c in result.correct.items()
-            }
+            folds = list(splits("kfold5", participants[action], cfg.n_folds, cfg.seed))
+            keys.append((fill, action, rows, cfg, len(folds)))
+            jobs.extend((rows, train, test, cfg) for train, test in folds)
+    outcomes = _run_folds(jobs)
+    out: dict[str, Any] = {}
+    first = 0
+    for fill, action, rows, cfg, n_folds in keys:
+        result = _merge(rows, cfg, outcomes[first : first + n_folds])
+        first += n_folds
+        low = np.array([e.low_chance for e in rows.episodes], dtype=bool)
+        out.setdefault(fill, {})[action] = {
+            n: {"all": float(c[0].mean()), "low_chance": float(c[0, low].mean()) if low.any() else None}
+            for n, c in result.correct.items()
+        }
     return out
 
 

@@ -21,6 +21,13 @@ from sklearn.svm import SVC
 from predictor.series import FloatArray
 
 CHUNK_ROWS = 8192
+#: Magnitudes below this are zero in the matrix products. A VAP far from the gaze (exp(-d²/2σ²) for
+#: d > ~8σ) times a small support-vector value underflows to a subnormal number, which the CPU
+#: handles in microcode: on the study's windows that made each product ~9x slower. Dropping them
+#: changes a kernel exponent by at most W x 1e-15, far below float32's own rounding.
+FLUSH_BELOW = 1e-15
+#: Kernel exponents below this are clamped (exp(-60) = 9e-27) so exp yields no subnormals either.
+MIN_EXPONENT = -60.0
 
 
 @dataclass(frozen=True)
@@ -55,6 +62,7 @@ class FastCalibratedSVC:
             aug = np.hstack(
                 [2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)]
             )
+            aug[np.abs(aug) < FLUSH_BELOW] = 0.0
             pairs.append(
                 _Pair(
                     np.ascontiguousarray(aug.T, dtype=dtype),
@@ -66,16 +74,17 @@ class FastCalibratedSVC:
         return cls(tuple(pairs), dtype)
 
     def augment(self, X: FloatArray) -> FloatArray:
-        X = np.asarray(X, dtype=np.float64)
+        X = np.asarray(X)
         aug = np.empty((len(X), X.shape[1] + 2), dtype=self.dtype)
         aug[:, :-2] = X
         aug[:, -2] = 1.0
-        aug[:, -1] = np.einsum("ij,ij->i", X, X)
+        aug[:, -1] = np.einsum("ij,ij->i", X, X, dtype=np.float64)  # ‖x‖² accumulated in float64
+        np.copyto(aug, 0.0, where=np.abs(aug) < FLUSH_BELOW)
         return aug
 
     def decision(self, pair: _Pair, X_aug: FloatArray) -> FloatArray:
         k = X_aug @ pair.support_aug
-        np.minimum(k, 0.0, out=k)  # -γ‖x - s‖² <= 0; rounding may push it just above
+        np.clip(k, MIN_EXPONENT, 0.0, out=k)  # -γ‖x - s‖² <= 0; rounding may push it just above
         np.exp(k, out=k)
         return (k @ pair.dual).astype(np.float64) + pair.intercept
 

@@ -14,7 +14,9 @@ and the recording's metadata ``steps`` (``[{"step", "block", "cell", "level"}, .
   share x and y, so a gaze-only model could not tell them apart, and only the lowest can be built
   on. ``matches`` = the held block's type; ``complete`` is then always false.
 
-``vap_sigma_mm`` is the visual-attention σ suited to the table's objects (see docs/gaipat.md).
+``vap_sigma_mm`` and ``gap_fill`` are the feature parameters suited to this table (docs/gaipat.md):
+σ about one block, and a gap read as no attention (68 % of the table's samples have no gaze,
+mostly while the participant reads the screen).
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ class GaipatRules:
     #: step id -> (the step's block id, its destination id, the destination's level)
     steps: tuple[tuple[str, str, int], ...]
     vap_sigma_mm: float = GAIPAT_SIGMA_MM
+    #: A gap on the table's tracker is mostly gaze elsewhere (the instruction screen, which the
+    #: table tracker does not see) or the eyes hidden by the arms: no attention.
+    gap_fill: str = "zero"
     #: A pick is low-chance when at least this many candidates have a matching destination.
     low_chance_pick_valid: int = 4
     #: A place is low-chance when the held block's type matches at least this many buildable

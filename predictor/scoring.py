@@ -14,7 +14,7 @@ from predictor.fast import FastCalibratedSVC, FastPipeline
 from predictor.models import scores
 from predictor.rows import RowSet
 from predictor.series import FloatArray
-from predictor.sweep import ProfileSweep
+from predictor.sweep import BaselineSweep, ProfileSweep
 
 TIE_JITTER = 1e-9
 
@@ -75,10 +75,14 @@ class SweepScorer:
         self.models = models
         self.fast = {n: FastCalibratedSVC.from_fitted(m[-1]) for n, m in models.items() if n == "svm"}
         self.sweeps: dict[Any, ProfileSweep | None] = {}
-        for model in models.values():
+        self.baselines: dict[str, BaselineSweep] = {}
+        for name, model in models.items():
             key = _features_key(model)
             if key is not None and key not in self.sweeps:
                 self.sweeps[key] = ProfileSweep.of(rows, test_rows, model.steps[0][1])
+            baseline = BaselineSweep.of(rows, test_rows, model) if key is None else None
+            if baseline is not None:
+                self.baselines[name] = baseline
 
     def _raw(self, shifts: Sequence[int]) -> FloatArray:
         return np.vstack([self.rows.X(s, self.test_rows) for s in shifts])
@@ -103,6 +107,9 @@ class SweepScorer:
         for name in self.models if names is None else names:
             model = self.models[name]
             key = _features_key(model)
+            if name in self.baselines:
+                out[name] = np.concatenate([self.baselines[name].at(s) for s in shifts])
+                continue
             if key is None:
                 raw = self._raw(shifts) if raw is None else raw
                 out[name] = row_scores(model, raw)

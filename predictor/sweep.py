@@ -8,6 +8,10 @@ samples before the first valid one of the window set to zero: bit for bit what
 :class:`~predictor.features.PickProfile` / :class:`~predictor.features.PlaceProfile` compute from
 the window (``tests/unit/predictor/test_predictor_sweep.py``). ``interpolate`` also depends on the
 window's end, so it takes the transformer's own path.
+
+:class:`BaselineSweep` does the same for the two baselines, from the candidate's own distances:
+``dwell`` sums a slice of the segment's VAP, ``nearest`` reads the held distance at the window's
+end when the window holds a valid sample.
 """
 
 from __future__ import annotations
@@ -19,8 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from predictor.features import PickProfile, PlaceProfile, best_partner
+from predictor.models import Dwell, NearestGaze
 from predictor.rows import RowSet
-from predictor.series import GAP_FILLERS, FloatArray, vap
+from predictor.series import GAP_FILLERS, FloatArray, fill_hold, vap
 
 #: Gap fillings whose window profile is a masked slice of the segment's profile.
 SLICEABLE = ("hold", "zero")
@@ -66,3 +71,31 @@ def _first_valid(seg: NDArray[np.float32]) -> NDArray[np.int32]:
     n = seg.shape[-1]
     pos = np.where(np.isnan(seg), n, np.arange(n, dtype=np.int32)).astype(np.int32)
     return np.flip(np.minimum.accumulate(np.flip(pos, -1), axis=-1), -1)
+
+
+@dataclass(frozen=True)
+class BaselineSweep:
+    """A baseline's ``decision_function`` for every shift: ``values`` (rows, L) the VAP of the own
+    distances (dwell) or the held distances (nearest); ``last_valid`` (rows, L) the index of the
+    newest valid sample at or before each position (-1 if none; nearest only)."""
+
+    values: NDArray[np.float32]
+    last_valid: NDArray[np.int32] | None
+    window: int
+
+    @classmethod
+    def of(cls, rows: RowSet, test_rows: NDArray[np.int64], model: Any) -> BaselineSweep | None:
+        if not isinstance(model, NearestGaze | Dwell) or round(model.window_s * model.rate_hz) != rows.window:
+            return None
+        own = rows.segments[test_rows, 0]
+        if isinstance(model, Dwell):
+            return cls(vap(own.astype(np.float32), model.sigma_mm), None, rows.window)
+        pos = np.where(np.isnan(own), -1, np.arange(own.shape[1], dtype=np.int32)).astype(np.int32)
+        return cls(fill_hold(own), np.maximum.accumulate(pos, axis=1), rows.window)
+
+    def at(self, shift: int) -> FloatArray:
+        end = self.values.shape[1] - shift
+        if self.last_valid is None:
+            return np.asarray(self.values[:, end - self.window : end].sum(axis=1), dtype=np.float64)
+        seen = self.last_valid[:, end - 1] >= end - self.window
+        return np.where(seen, -self.values[:, end - 1].astype(np.float64), -np.inf)
