@@ -84,6 +84,15 @@ def cmd_recover(args: argparse.Namespace) -> int:
     return status
 
 
+def add_feature_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--sigma-mm", type=float, help="VAP sigma (default: the task's: 60 mm block copy, 32 mm GAIPAT)"
+    )
+    parser.add_argument(
+        "--gap-fill", choices=["zero", "hold", "interpolate"], help="tracking gaps (default: the task's)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="blockcopy", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log more")
@@ -154,13 +163,31 @@ def build_parser() -> argparse.ArgumentParser:
     train = sub.add_parser("train", help="train the intent models on recordings")
     train.add_argument("recordings", type=Path, nargs="+")
     train.add_argument("--out", type=Path, required=True, help="model directory")
-    train.set_defaults(func=lazy("predictor.cli", "train_main", recordings="recordings", out="out"))
+    add_feature_arguments(train)
+    train.set_defaults(
+        func=lazy(
+            "predictor.cli",
+            "train_main",
+            recordings="recordings",
+            out="out",
+            sigma_mm="sigma_mm",
+            gap_fill="gap_fill",
+        )
+    )
 
     evaluate = sub.add_parser("evaluate", help="evaluate the intent models on recordings")
     evaluate.add_argument("recordings", type=Path, nargs="+")
     evaluate.add_argument("--out", type=Path, required=True)
     evaluate.add_argument("--protocol", choices=["kfold5", "participant", "both"], default="both")
     evaluate.add_argument("--model", type=Path, help="score this saved model (no cross-validation)")
+    add_feature_arguments(evaluate)
+    evaluate.add_argument("--max-prior-s", type=float, default=4.0, help="t_prior sweep up to (s)")
+    evaluate.add_argument(
+        "--no-gap-comparison",
+        dest="compare_gaps",
+        action="store_false",
+        help="skip comparing the gap-filling choices",
+    )
     evaluate.set_defaults(
         func=lazy(
             "predictor.cli",
@@ -169,6 +196,10 @@ def build_parser() -> argparse.ArgumentParser:
             out="out",
             protocol="protocol",
             model="model",
+            sigma_mm="sigma_mm",
+            gap_fill="gap_fill",
+            max_prior_s="max_prior_s",
+            compare_gaps="compare_gaps",
         )
     )
 
