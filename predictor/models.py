@@ -5,7 +5,8 @@ best-scoring candidate. Learned models are scikit-learn Pipelines ``(features, c
 baselines are estimators too, so the evaluation treats all of them alike.
 
 - ``svm``: the paper's. RBF SVC on the VAP features, probabilities calibrated by Platt scaling
-  (``CalibratedClassifierCV``, sigmoid, 3 folds, one SVC refitted on all data: ``ensemble=False``).
+  (``CalibratedClassifierCV``, sigmoid, 3 folds, one SVC refitted on all data: ``ensemble=False``);
+  cross-validated evaluation uses :func:`fit_model`'s single held-out split (one SVC fit per fold).
 - ``boost``: ours. Histogram gradient boosting on summary features of the same profiles
   (:mod:`predictor.summary`): recency-weighted and recent attention, newest sample, time on and
   since the object, and the same for the best matching cell before a pick.
