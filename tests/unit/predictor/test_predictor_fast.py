@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -51,12 +50,7 @@ def test_online_scorer_is_the_offline_model(fitted) -> None:  # type: ignore[no-
     probs = scorer.probabilities(episode.context, windows)
     offline = pipe.predict_proba(rows.X(0, rows.rows_of(np.array([3]))))[:, 1]
     np.testing.assert_allclose(list(probs.values()), offline, atol=2e-5)
-    best_s = float("inf")
-    for _ in range(20):  # the best of 20: the machine is shared, the budget is the scorer's own cost
-        t0 = time.perf_counter()
-        scorer.probabilities(episode.context, windows)
-        best_s = min(best_s, time.perf_counter() - t0)
-    assert best_s < 2e-3
+    # its speed is measured in benchmarks/bench_predictor.py, not here (the machine is shared)
     # the context comes from a game state through the same rules as offline
     assert BlockCopyRules().place_is_low_chance(episode.context) == episode.low_chance
 
