@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import bisect
 import logging
+import multiprocessing
+import os
 from collections.abc import Iterable
-from dataclasses import dataclass
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from predictor.candidates import BlockCopyRules, Rules
@@ -139,6 +142,33 @@ def rules_for(meta: dict[str, str]) -> Rules:
     return BlockCopyRules()
 
 
+Loaded = tuple[TrialSeries, list[Episode], tuple[float, str]] | None
+
+#: Below this many recordings, loading stays in this process (a pool costs about a second).
+PARALLEL_FROM = 8
+
+
+def _load_one(path: Path, rate_hz: float, rules: Rules | None, include_practice: bool) -> Loaded:
+    """One recording's trial and episodes (their ``trial`` index is set by the caller); None for a
+    practice trial left out."""
+    trial, streams = load_trial(path, rate_hz)
+    if trial.info.practice and not include_practice:
+        return None
+    trial_rules = rules or rules_for(trial.info.metadata)
+    episodes = trial_episodes(trial, streams, 0, trial_rules)
+    return trial, episodes, (trial_rules.vap_sigma_mm, trial_rules.gap_fill)
+
+
+def _load_all(files: list[Path], rate_hz: float, rules: Rules | None, include_practice: bool) -> list[Loaded]:
+    """Decoding recordings is the slow part of loading: two processes share it on two cores."""
+    if len(files) < PARALLEL_FROM:
+        return [_load_one(f, rate_hz, rules, include_practice) for f in files]
+    workers = min(2, os.cpu_count() or 1)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        n = len(files)
+        return list(pool.map(_load_one, files, [rate_hz] * n, [rules] * n, [include_practice] * n))
+
+
 def load_dataset(
     paths: Iterable[Path | str],
     rate_hz: float = DEFAULT_RATE_HZ,
@@ -153,13 +183,12 @@ def load_dataset(
     episodes: list[Episode] = []
     hints: set[tuple[float, str]] = set()
     files = find_recordings(paths)
-    for path in files:
-        trial, streams = load_trial(path, rate_hz)
-        if trial.info.practice and not include_practice:
+    for loaded in _load_all(files, rate_hz, rules, include_practice):
+        if loaded is None:
             continue
-        trial_rules = rules or rules_for(trial.info.metadata)
-        hints.add((trial_rules.vap_sigma_mm, trial_rules.gap_fill))
-        episodes.extend(trial_episodes(trial, streams, len(trials), trial_rules))
+        trial, trial_episodes_, hint = loaded
+        hints.add(hint)
+        episodes.extend(replace(e, trial=len(trials)) for e in trial_episodes_)
         trials.append(trial)
     if not episodes:
         raise DatasetError(f"no episodes in {len(files)} recording(s) under {[str(p) for p in paths]}")
