@@ -18,6 +18,7 @@ from pathlib import Path
 import msgspec
 import pytest
 
+from devices.fusion import POSE_LAG_NS
 from runtime.messages import GameEvent, Message, ScreenGaze, TipPosition
 from runtime.recording import RecordedMessage, read_messages, read_metadata
 
@@ -150,8 +151,8 @@ def test_fusion_computes_the_same_points(
     """One fused sample per replayed device sample, equal to the original's at the same time.
 
     The original has a few more, fused from device samples taken before its recorder opened the
-    file; gaze samples from before the first recorded pose were fused with such unrecorded poses,
-    so they are not compared."""
+    file; gaze samples from before the first recorded pose (plus fusion's pose lag) were fused with
+    such unrecorded poses, so they are not compared."""
     original, replay = recordings["original"], recordings[speed]
     want, got = original.relative(stream), replay.relative(stream)
     poses = original.relative("optitrack/pose")
@@ -159,7 +160,7 @@ def test_fusion_computes_the_same_points(
     assert set(got) == set(device)
     differ = []
     for t, msg in got.items():
-        if t < min(poses):
+        if t < min(poses) + POSE_LAG_NS:  # fused with a pose from before the recording began
             continue
         assert isinstance(msg, TipPosition | ScreenGaze)
         ref = want.get(t)
