@@ -13,11 +13,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from predictor.breakdown import evaluate, evaluate_saved
 from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
-from predictor.evaluate import EvalConfig, compare_gap_fills
+from predictor.evaluate import EvalConfig, compare_gap_fills, evaluate, evaluate_saved
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles

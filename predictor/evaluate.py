@@ -17,6 +17,7 @@ from joblib import Parallel, delayed
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
+from predictor.breakdown import per_setup
 from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.errors import EvaluationError
 from predictor.models import LEARNED, MODELS, FeatureParams, fit_model, make_model, single_openmp
@@ -272,8 +273,11 @@ def _cores(n_jobs: int) -> int:
     return max(1, (os.cpu_count() or 1) + 1 + n_jobs if n_jobs < 0 else n_jobs)
 
 
-def action_report(rows: RowSet, result: SweepResult, rate_hz: float) -> dict[str, Any]:
-    """The report's per-action block ``A`` (see docs/predictor.md)."""
+def action_report(
+    rows: RowSet, result: SweepResult, rate_hz: float, dataset: Dataset | None = None
+) -> dict[str, Any]:
+    """The report's per-action block ``A`` (see docs/predictor.md); with ``dataset``, also
+    ``per_setup`` when its recordings say how gaze was recorded."""
     eps = rows.episodes
     n_shifts = next(iter(result.correct.values())).shape[0]
     low = np.array([e.low_chance for e in eps], dtype=bool)
@@ -306,6 +310,9 @@ def action_report(rows: RowSet, result: SweepResult, rate_hz: float) -> dict[str
             result.restriction.report(rate_hz) if result.restriction is not None else {"enabled": False}
         ),
     }
+    setups = per_setup(dataset, rows, result.correct) if dataset is not None else None
+    if setups is not None:
+        report["per_setup"] = setups
     return report
 
 
@@ -324,7 +331,9 @@ def evaluate(
         for protocol in protocols:
             log.info("%s %s: %d episodes, %d rows", protocol, action, len(rows.episodes), len(rows.y))
             result = cross_validate(dataset, rows, protocol, config)
-            out.setdefault(protocol, {})[action] = action_report(rows, result, config.features.rate_hz)
+            out.setdefault(protocol, {})[action] = action_report(
+                rows, result, config.features.rate_hz, dataset
+            )
             examples.setdefault(action, result.examples)
     return out, examples
 
@@ -388,6 +397,6 @@ def evaluate_saved(
             rows, np.arange(len(rows.y)), fitted, config.max_shift + 1, config.seed, result_examples
         )
         result = SweepResult(correct, obj, 0.0, time.perf_counter() - t0, result_examples)
-        out[action] = action_report(rows, result, config.features.rate_hz)
+        out[action] = action_report(rows, result, config.features.rate_hz, dataset)
         examples[action] = result_examples
     return out, examples
