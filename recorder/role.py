@@ -17,7 +17,7 @@ from recorder.recover import RecoveryError, is_finished, recover_in_place
 from runtime.bus import Bus
 from runtime.keys import STREAM_TYPES
 from runtime.messages import MAX_PAYLOAD_BYTES, MESSAGE_TYPES, MessageError, SessionControl, decode
-from runtime.recording import RecordingWriter
+from runtime.recording import RecordingWriter, trial_file_name
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -31,10 +31,10 @@ DRAIN_SLICE_S = 0.05
 def trial_file(session_dir: Path, index: int, name: str) -> Path:
     """``NN-name.mcap``; if that exists (a restarted recorder), the next ``NN-name.segK.mcap``:
     a restarted recorder never touches an earlier file."""
-    path = session_dir / f"{index:02d}-{name}.mcap"
+    path = session_dir / trial_file_name(index, name)
     k = 1
     while path.exists() or path.with_name(path.name + ".partial").exists():
-        path = session_dir / f"{index:02d}-{name}.seg{k}.mcap"
+        path = path.with_name(f"{path.stem.split('.seg')[0]}.seg{k}.mcap")
         k += 1
     return path
 
