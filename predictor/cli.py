@@ -16,7 +16,7 @@ from typing import Any
 from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
-from predictor.evaluate import EvalConfig, compare_gap_fills, evaluate, evaluate_saved
+from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles
@@ -181,12 +181,11 @@ def _run(
         report["protocols"] = {"model": block}
         report["model"] = {"path": str(model), "training": (manifest or {}).get("training")}
     else:
-        block, examples = evaluate(dataset, protocols, config)
-        report["protocols"] = block
-        if compare_gaps:
-            t1 = time.perf_counter()
-            report["gap_fill_comparison"] = compare_gap_fills(dataset, config, GAP_FILLS)
-            report["timing_s"]["gap_fill_comparison"] = round(time.perf_counter() - t1, 3)
+        evaluation = evaluate(dataset, protocols, config, GAP_FILLS if compare_gaps else ())
+        report["protocols"] = evaluation.protocols
+        examples = evaluation.examples
+        if evaluation.gap_fill_comparison is not None:
+            report["gap_fill_comparison"] = evaluation.gap_fill_comparison
     report["timing_s"]["evaluate"] = round(time.perf_counter() - t0 - load_s, 3)
     out.mkdir(parents=True, exist_ok=True)
     plot_accuracy(report, out, paper_points())

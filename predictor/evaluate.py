@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -21,7 +22,7 @@ from predictor.breakdown import per_setup
 from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.errors import EvaluationError
 from predictor.models import LEARNED, MODELS, FeatureParams, fit_model, make_model, single_openmp
-from predictor.protocols import splits
+from predictor.protocols import Split, splits
 from predictor.rows import RowSet, build_rows
 from predictor.scoring import EpisodeGrid, SweepScorer
 
@@ -231,23 +232,56 @@ def _fold(
 def cross_validate(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> SweepResult:
     """Every fold of ``protocol``: fit at t_prior = 0 on the training episodes, sweep the test ones.
     Folds run in worker processes (``config.n_jobs``) when there are enough rows."""
+    return run_all([plan(dataset, rows, protocol, config)])[0]
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """One cross-validation to run: an action's rows, the folds of a protocol, a configuration."""
+
+    rows: RowSet
+    config: EvalConfig
+    folds: tuple[Split, ...]
+
+
+def plan(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> CrossValidation:
     participants = [dataset.participant(e) for e in rows.episodes]
-    folds = list(splits(protocol, participants, config.n_folds, config.seed))
-    return _merge(rows, config, _run_folds([(rows, train, test, config) for train, test in folds]))
+    return CrossValidation(rows, config, tuple(splits(protocol, participants, config.n_folds, config.seed)))
+
+
+def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
+    """Every fold of every cross-validation in one pool of worker processes, costliest first, so a
+    worker never idles at the end of one cross-validation while the other finishes its last fold
+    (five folds on two cores would leave one core idle for a fifth of the time)."""
+    jobs = [(k, (cv.rows, train, test, cv.config)) for k, cv in enumerate(cvs) for train, test in cv.folds]
+    order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][1]))
+    outcomes = _run_folds([jobs[j][1] for j in order])
+    per_cv: list[list[_FoldOutcome]] = [[] for _ in cvs]
+    for j, outcome in zip(order, outcomes, strict=True):
+        per_cv[jobs[j][0]].append(outcome)
+    return [_merge(cv.rows, cv.config, outs) for cv, outs in zip(cvs, per_cv, strict=True)]
 
 
 _Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig]
 
 
+def _cost(job: _Job) -> float:
+    """A fold's work, roughly: feature values scored over the sweep, plus those fitted on."""
+    rows, train_eps, test_eps, config = job
+    width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
+    n_train, n_test = (int(np.isin(rows.episode, e).sum()) for e in (train_eps, test_eps))
+    return float(width * len(config.models) * (n_test * (config.max_shift + 1) + n_train))
+
+
 def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
-    """:func:`_fold` for each job, in one pool of worker processes when that pays."""
+    """:func:`_fold` for each job, in order, in one pool of worker processes when that pays."""
     if not jobs:
         return []
     n_jobs = jobs[0][3].n_jobs
     parallel = n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= PARALLEL_MIN_ROWS
     if not parallel:
         return [_fold(*job, one_thread=False) for job in jobs]
-    pool = Parallel(n_jobs=min(_cores(n_jobs), len(jobs)), backend="loky")
+    pool = Parallel(n_jobs=min(_cores(n_jobs), len(jobs)), backend="loky", batch_size=1)
     return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
 
 
@@ -316,63 +350,73 @@ def action_report(
     return report
 
 
+@dataclass(frozen=True)
+class Evaluation:
+    """The report's ``protocols`` block, example prediction profiles per action (from the first
+    protocol), and the gap-filling comparison (``None`` when no fills were asked for)."""
+
+    protocols: dict[str, Any]
+    examples: dict[str, dict[int, NDArray[np.float64]]]
+    gap_fill_comparison: dict[str, Any] | None
+
+
 def evaluate(
     dataset: Dataset,
     protocols: tuple[str, ...],
     config: EvalConfig,
-) -> tuple[dict[str, Any], dict[str, dict[int, NDArray[np.float64]]]]:
-    """The report's ``protocols`` block for ``dataset``, and example prediction profiles per action
-    (from the first protocol)."""
-    out: dict[str, Any] = {}
-    examples: dict[str, dict[int, NDArray[np.float64]]] = {}
+    gap_fills: tuple[str, ...] = (),
+    gap_models: tuple[str, ...] = ("svm", "dwell"),
+) -> Evaluation:
+    """Every protocol's cross-validation of both actions and, for each of ``gap_fills``, the accuracy
+    at t_prior = 0 (``kfold5``) of ``gap_models`` with tracking gaps filled that way, all folds in one
+    pool. The configured fill's comparison is read off the ``kfold5`` sweep at shift 0 when that runs
+    (the same folds, models and seed, so the same numbers)."""
     w = config.features.window
+    cvs: list[CrossValidation] = []
+    keys: list[tuple[str, Action]] = []
     for action in ACTIONS:
         rows = build_rows(dataset, action, w, config.max_shift)
         for protocol in protocols:
             log.info("%s %s: %d episodes, %d rows", protocol, action, len(rows.episodes), len(rows.y))
-            result = cross_validate(dataset, rows, protocol, config)
-            out.setdefault(protocol, {})[action] = action_report(
-                rows, result, config.features.rate_hz, dataset
-            )
-            examples.setdefault(action, result.examples)
-    return out, examples
-
-
-def compare_gap_fills(
-    dataset: Dataset,
-    config: EvalConfig,
-    fills: tuple[str, ...],
-    models: tuple[str, ...] = ("svm", "dwell"),
-) -> dict[str, Any]:
-    """Accuracy at t_prior = 0 (5-fold over episodes) for each way of filling tracking gaps: the
-    paper's SVM and the dwell baseline. Every fold of every fill and action runs in one pool."""
-    participants = {a: [dataset.participant(e) for e in dataset.of(a)] for a in ACTIONS}
-    keys: list[tuple[str, Action, RowSet, EvalConfig, int]] = []
-    jobs: list[_Job] = []
-    for fill in fills:
+            cvs.append(plan(dataset, rows, protocol, config))
+            keys.append((protocol, action))
+    chosen = tuple(m for m in gap_models if m in config.models)
+    reused = config.features.gap_fill if "kfold5" in protocols else None
+    for fill in gap_fills:
+        if fill == reused:
+            continue
         params = replace(config.features, gap_fill=fill)
-        chosen = tuple(m for m in models if m in config.models)
         cfg = replace(config, features=params, max_prior_s=0.0, models=chosen, restrict_svm=False)
         for action in ACTIONS:
-            rows = build_rows(dataset, action, params.window, 0)
-            folds = list(splits("kfold5", participants[action], cfg.n_folds, cfg.seed))
-            keys.append((fill, action, rows, cfg, len(folds)))
-            jobs.extend((rows, train, test, cfg) for train, test in folds)
-    outcomes = _run_folds(jobs)
+            cvs.append(plan(dataset, build_rows(dataset, action, w, 0), "kfold5", cfg))
+            keys.append((f"gap:{fill}", action))
     out: dict[str, Any] = {}
-    first = 0
-    for fill, action, rows, cfg, n_folds in keys:
-        result = _merge(rows, cfg, outcomes[first : first + n_folds])
-        first += n_folds
-        low = np.array([e.low_chance for e in rows.episodes], dtype=bool)
-        out.setdefault(fill, {})[action] = {
-            n: {"all": float(c[0].mean()), "low_chance": float(c[0, low].mean()) if low.any() else None}
-            for n, c in result.correct.items()
-        }
-    return out
+    examples: dict[str, dict[int, NDArray[np.float64]]] = {}
+    gaps: dict[str, Any] = {}
+    for (protocol, action), cv, result in zip(keys, cvs, run_all(cvs), strict=True):
+        rows = cv.rows
+        if protocol.startswith("gap:"):
+            gaps.setdefault(protocol[4:], {})[action] = _at_zero(rows, result, chosen)
+            continue
+        out.setdefault(protocol, {})[action] = action_report(rows, result, config.features.rate_hz, dataset)
+        examples.setdefault(action, result.examples)
+        if protocol == "kfold5" and reused in gap_fills:
+            gaps.setdefault(reused, {})[action] = _at_zero(rows, result, chosen)
+    comparison = {fill: gaps[fill] for fill in gap_fills} if gap_fills else None
+    return Evaluation(out, examples, comparison)
 
 
-__all__ = ["LEARNED", "EvalConfig", "action_report", "compare_gap_fills", "cross_validate", "evaluate"]
+def _at_zero(rows: RowSet, result: SweepResult, models: tuple[str, ...]) -> dict[str, Any]:
+    """Accuracy at t_prior = 0 of ``models``, over all episodes and the low-chance ones."""
+    low = np.array([e.low_chance for e in rows.episodes], dtype=bool)
+    return {
+        n: {"all": float(c[0].mean()), "low_chance": float(c[0, low].mean()) if low.any() else None}
+        for n, c in result.correct.items()
+        if n in models
+    }
+
+
+__all__ = ["LEARNED", "EvalConfig", "Evaluation", "action_report", "cross_validate", "evaluate"]
 
 
 def evaluate_saved(

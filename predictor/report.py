@@ -267,9 +267,7 @@ def build_report(
             "models": sorted({m.model for m in intents}),
         },
         "episodes": {**{a: len(by_action[a]) for a in ACTIONS}, "total": len(episodes), "skipped": skipped},
-        "accuracy": {
-            a: {f"{t:g}": accuracy(by_action[a], t) for t in REPORTED_T_PRIOR_S} for a in ACTIONS
-        },
+        "accuracy": {a: {f"{t:g}": accuracy(by_action[a], t) for t in REPORTED_T_PRIOR_S} for a in ACTIONS},
         "chance": {a: _mean_chance(by_action[a]) for a in ACTIONS},
         "accuracy_vs_t_prior": {
             "t_prior_s": [round(float(t), 6) for t in grid],
@@ -277,9 +275,7 @@ def build_report(
         },
         "predictions": {**{a: len(trial.predictions[a]) for a in ACTIONS}, "total": len(records)},
         "compute_ms": _percentiles_ms([m.compute_ns for m in intents]),
-        "latency_ms": _percentiles_ms(
-            [(r.log_time_ns - r.message.t_ns) / trial.time_scale for r in records]
-        ),
+        "latency_ms": _percentiles_ms([(r.log_time_ns - r.message.t_ns) / trial.time_scale for r in records]),
         "plots": {"accuracy": "accuracy.png", "episodes": [f"episodes/{e.name}.png" for e in episodes]},
         "episode_list": [_episode_entry(e) for e in episodes],
     }

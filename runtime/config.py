@@ -80,8 +80,10 @@ class SessionSection:
     )
 
     def __post_init__(self) -> None:
-        if not self.participant or len(self.participant) > 32 or not all(
-            c.isalnum() or c in "-_" for c in self.participant
+        if (
+            not self.participant
+            or len(self.participant) > 32
+            or not all(c.isalnum() or c in "-_" for c in self.participant)
         ):
             raise ValueError(
                 f"participant {self.participant!r} must be a pseudonym of 1-32 letters, digits, '-' or '_'"

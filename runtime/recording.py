@@ -17,11 +17,13 @@ from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+import zstandard
 from mcap._chunk_builder import ChunkBuilder
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Message as McapMessage
-from mcap.records import MessageIndex
+from mcap.records import MessageIndex, Schema
+from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
 from runtime import __version__
@@ -63,7 +65,11 @@ class _FastChunkBuilder(ChunkBuilder):
         data = message.data
         buffer.write(
             _MESSAGE_HEADER.pack(
-                Opcode.MESSAGE, 22 + len(data), message.channel_id, message.sequence, log_time,
+                Opcode.MESSAGE,
+                22 + len(data),
+                message.channel_id,
+                message.sequence,
+                log_time,
                 message.publish_time,
             )
         )
@@ -231,23 +237,92 @@ def read_messages(
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
-            for schema, channel, m in reader.iter_messages(
-                topics=list(wanted) if wanted is not None else None, log_time_order=log_time_order
-            ):
+            summary = None if log_time_order else reader.get_summary()
+            if summary is not None and summary.chunk_indexes:
+                records = _file_order(f, summary, wanted)
+            else:
+                records = (
+                    (schema, channel.topic, m.data, m.log_time, m.publish_time, m.sequence)
+                    for schema, channel, m in reader.iter_messages(
+                        topics=list(wanted) if wanted is not None else None, log_time_order=log_time_order
+                    )
+                )
+            for schema, topic, data, log_time, publish_time, sequence in records:
                 if schema is None or not schema.name.startswith(SCHEMA_PREFIX):
                     continue
                 cls = MESSAGE_TYPES.get(schema.name[len(SCHEMA_PREFIX) :])
                 if cls is None:
                     continue
                 try:
-                    msg = decode(m.data, cls)
+                    msg = decode(data, cls)
                 except MessageError as err:
-                    raise RecordingError(f"{path}: {channel.topic} message {m.sequence}: {err}") from err
-                yield RecordedMessage(channel.topic, msg, m.log_time, m.publish_time, m.sequence)
+                    raise RecordingError(f"{path}: {topic} message {sequence}: {err}") from err
+                yield RecordedMessage(topic, msg, log_time, publish_time, sequence)
         except RecordingError:
             raise
         except Exception as err:  # the mcap reader raises many types on corrupt input
             raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
+
+
+#: opcode, record length, start and end time, uncompressed size, crc, length of the compression name
+_CHUNK_HEADER = struct.Struct("<BQQQQII")
+_RECORD_HEADER = struct.Struct("<BQ")  # opcode, record length
+_MESSAGE_FIELDS = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
+_U64 = struct.Struct("<Q")
+
+
+def _file_order(
+    f: IO[bytes], summary: Summary, wanted: set[str] | None
+) -> Iterator[tuple[Schema | None, str, bytes, int, int, int]]:
+    """(schema, topic, data, log time, publish time, sequence) of the messages on ``wanted`` topics, in
+    file order, from the chunks the summary indexes. The mcap library's reader builds an object for
+    every record of every chunk it opens; recordings interleave a dozen channels, so that took three
+    quarters of the time of reading the three the predictor needs. Here the records are walked with
+    ``struct`` and only the wanted messages are kept (``tests/unit/runtime/test_recording.py`` checks
+    the result equals the library's)."""
+    channels = {
+        cid: (summary.schemas.get(c.schema_id), c.topic)
+        for cid, c in summary.channels.items()
+        if wanted is None or c.topic in wanted
+    }
+    for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        if index.message_index_offsets and not channels.keys() & index.message_index_offsets.keys():
+            continue
+        f.seek(index.chunk_start_offset)
+        raw = f.read(index.chunk_length)
+        opcode, _, _, _, size, _, n_name = _CHUNK_HEADER.unpack_from(raw)
+        if opcode != Opcode.CHUNK:
+            raise RecordingError(f"chunk index points at record opcode {opcode:#x}, not a chunk")
+        at = _CHUNK_HEADER.size
+        compression = raw[at : at + n_name].decode()
+        (n_data,) = _U64.unpack_from(raw, at + n_name)
+        at += n_name + _U64.size
+        records = _decompress(compression, raw[at : at + n_data], size)
+        pos, end = 0, len(records)
+        while pos < end:
+            opcode, length = _RECORD_HEADER.unpack_from(records, pos)
+            pos += _RECORD_HEADER.size
+            if opcode == Opcode.MESSAGE:
+                channel, sequence, log_time, publish_time = _MESSAGE_FIELDS.unpack_from(records, pos)
+                found = channels.get(channel)
+                if found is not None:
+                    data = records[pos + _MESSAGE_FIELDS.size : pos + length]
+                    yield found[0], found[1], data, log_time, publish_time, sequence
+            pos += length
+        if pos != end:
+            raise RecordingError(f"chunk at byte {index.chunk_start_offset}: a record runs past its end")
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "zstd":
+        return bytes(zstandard.ZstdDecompressor().decompress(data, max_output_size=size))
+    if compression == "":
+        return data
+    if compression == "lz4":
+        import lz4.frame  # the mcap library's optional dependency, as there
+
+        return bytes(lz4.frame.decompress(data))
+    raise RecordingError(f"chunk compression {compression!r}, expected zstd, lz4 or none")
 
 
 def read_metadata(path: Path | str) -> dict[str, dict[str, str]]:

@@ -99,8 +99,13 @@ def built_frame(number: int, tracked: bool) -> bytes:
         params=1 if tracked else 0,
     )
     other = RigidBody(9, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0))
-    frame = FrameOfData(number, rigid_bodies=(other, body), timestamp_s=1356.125 + number / 120,
-                        camera_mid_exposure_ticks=10**12 + number, transmit_ticks=10**12 + number + 18_204)
+    frame = FrameOfData(
+        number,
+        rigid_bodies=(other, body),
+        timestamp_s=1356.125 + number / 120,
+        camera_mid_exposure_ticks=10**12 + number,
+        transmit_ticks=10**12 + number + 18_204,
+    )
     return encode_packet(frame)
 
 
@@ -119,8 +124,13 @@ def expected_pose(packet: bytes) -> tuple[object, ...]:
     body = frame.rigid_body(BODY_ID)
     if body is None:  # published as an invalid pose at the origin, never dropped
         return (frame.frame_number, False, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), 0.0)
-    return (frame.frame_number, body.tracking_valid, body.position_m, body.orientation_xyzw,
-            body.mean_error_m)
+    return (
+        frame.frame_number,
+        body.tracking_valid,
+        body.position_m,
+        body.orientation_xyzw,
+        body.mean_error_m,
+    )
 
 
 def recorded_pose(pose: RigidBodyPose) -> tuple[object, ...]:
@@ -130,7 +140,8 @@ def recorded_pose(pose: RigidBodyPose) -> tuple[object, ...]:
 def recorded_poses(directory: Path) -> list[RigidBodyPose]:
     (recording,) = directory.rglob("*.mcap")
     return [
-        m.message for m in read_messages(recording)
+        m.message
+        for m in read_messages(recording)
         if m.key.endswith("/optitrack/pose") and isinstance(m.message, RigidBodyPose)
     ]
 
@@ -138,7 +149,11 @@ def recorded_poses(directory: Path) -> list[RigidBodyPose]:
 def blockcopy(args: list[str]) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "runtime.cli", *args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=dict(os.environ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+        env=dict(os.environ),
     )
 
 
@@ -153,13 +168,23 @@ def wait_for(predicate: object, timeout_s: float, what: str) -> None:
 @pytest.mark.parametrize("rigid_body", [str(BODY_ID), BODY_NAME], ids=["by-id", "by-name"])
 def test_every_frame_becomes_one_exact_pose(motive: FakeMotive, tmp_path: Path, rigid_body: str) -> None:
     data_port = free_udp_port()
-    proc = blockcopy([
-        "run", "configs/natnet-only.yaml", "--out", str(tmp_path), "--no-view",
-        "--set", f"roles.optitrack.natnet.command_port={motive.command_port}",
-        "--set", f"roles.optitrack.natnet.data_port={data_port}",
-        "--set", f"roles.optitrack.rigid_body={rigid_body}",
-        "--set", "session.duration_s=2.5",
-    ])
+    proc = blockcopy(
+        [
+            "run",
+            "configs/natnet-only.yaml",
+            "--out",
+            str(tmp_path),
+            "--no-view",
+            "--set",
+            f"roles.optitrack.natnet.command_port={motive.command_port}",
+            "--set",
+            f"roles.optitrack.natnet.data_port={data_port}",
+            "--set",
+            f"roles.optitrack.rigid_body={rigid_body}",
+            "--set",
+            "session.duration_s=2.5",
+        ]
+    )
     try:
         wait_for(motive.connected.is_set, 30, "the role to connect")
         wait_for(lambda: any(tmp_path.rglob("*.mcap")), 30, "the recorder's trial file")
@@ -196,8 +221,17 @@ def test_every_frame_becomes_one_exact_pose(motive: FakeMotive, tmp_path: Path, 
 def test_simulated_trial_through_natnet(tmp_path: Path) -> None:
     # The whole system with the poses through NatNet; a fixed 40 session-seconds (4 s at the
     # config's time scale) instead of the game's full trial keeps this file fast.
-    proc = blockcopy(["run", "configs/ci-natnet.yaml", "--out", str(tmp_path), "--no-view",
-                      "--set", "session.duration_s=40"])
+    proc = blockcopy(
+        [
+            "run",
+            "configs/ci-natnet.yaml",
+            "--out",
+            str(tmp_path),
+            "--no-view",
+            "--set",
+            "session.duration_s=40",
+        ]
+    )
     try:
         _, stderr = proc.communicate(timeout=120)
     finally:

@@ -46,12 +46,26 @@ def model_definitions() -> ModelDefinitions:
 
 def synthetic_frame(number: int, tree_tracked: bool) -> FrameOfData:
     """Values that only float32 can carry exactly: any double rounding would show."""
-    quad = RigidBody(2, (f32(0.1234567), f32(1.4471314), f32(-0.7343040)),
-                     (f32(-0.0545942), f32(0.5099482), f32(0.0437036), f32(-0.8573577)), f32(0.000515))
-    tree = RigidBody(7, (f32(-0.1541316), f32(0.2829448), f32(0.4706643)), (0.0, 0.0, 0.0, 1.0),
-                     0.0, params=1 if tree_tracked else 0)
-    return FrameOfData(number, rigid_bodies=(quad, tree), timestamp_s=1356.125 + number / 120,
-                       camera_mid_exposure_ticks=10**12 + number, transmit_ticks=10**12 + number + 18_204)
+    quad = RigidBody(
+        2,
+        (f32(0.1234567), f32(1.4471314), f32(-0.7343040)),
+        (f32(-0.0545942), f32(0.5099482), f32(0.0437036), f32(-0.8573577)),
+        f32(0.000515),
+    )
+    tree = RigidBody(
+        7,
+        (f32(-0.1541316), f32(0.2829448), f32(0.4706643)),
+        (0.0, 0.0, 0.0, 1.0),
+        0.0,
+        params=1 if tree_tracked else 0,
+    )
+    return FrameOfData(
+        number,
+        rigid_bodies=(quad, tree),
+        timestamp_s=1356.125 + number / 120,
+        camera_mid_exposure_ticks=10**12 + number,
+        transmit_ticks=10**12 + number + 18_204,
+    )
 
 
 def garbage() -> list[bytes]:
@@ -68,17 +82,26 @@ def test_unicast_frames_arrive_in_order_and_exact(announced: bool, caplog: pytes
     raw_frame = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
     raw_occluded = (FIXTURES / "mocapframe_packet_occluded_v3.bin").read_bytes()
     plays: list[bytes | FrameOfData] = [
-        raw_frame, synthetic_frame(162735, True), synthetic_frame(162736, False), raw_occluded,
+        raw_frame,
+        synthetic_frame(162735, True),
+        synthetic_frame(162736, False),
+        raw_occluded,
         synthetic_frame(162737, True),
     ]
     expected = [decode_packet(p) if isinstance(p, bytes) else p for p in plays]
     ticks = count(1_000)
 
     with NatNetServer(info, model_definitions()) as server:
-        config = ClientConfig(command_port=server.command_port, local_address="127.0.0.1",
-                              data_port=None if announced else data_port, keepalive_interval_s=0.05)
-        with NatNetClient(config, clock=lambda: next(ticks)) as client, \
-                socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vandal:
+        config = ClientConfig(
+            command_port=server.command_port,
+            local_address="127.0.0.1",
+            data_port=None if announced else data_port,
+            keepalive_interval_s=0.05,
+        )
+        with (
+            NatNetClient(config, clock=lambda: next(ticks)) as client,
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vandal,
+        ):
             got_info = client.connect(timeout_s=2.0)
             assert got_info == info and client.data_address == ("127.0.0.1", data_port)
             assert client.body_names() == {2: "RaceQuad", 7: "FakeTree"}
@@ -110,7 +133,11 @@ def test_unicast_frames_arrive_in_order_and_exact(announced: bool, caplog: pytes
     assert counters["frames"] == len(plays)
     n = len(plays)
     assert (counters["truncated"], counters["oversized"], counters["unknown"], counters["malformed"]) == (
-        3 * n, n, n, n)
+        3 * n,
+        n,
+        n,
+        n,
+    )
     assert counters["keepalives_sent"] >= 1
     warnings = [r.getMessage() for r in caplog.records if r.name == "devices.natnet.client"]
     assert len(warnings) == 4  # each kind logged once, then only counted
@@ -145,8 +172,12 @@ def test_multicast_frames_reach_a_group_member() -> None:
     info = default_server_info(data_port, clock_hz=CLOCK_HZ, multicast=True, group=GROUP)
     raw_frame = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
     with NatNetServer(info, model_definitions(), multicast_interface="127.0.0.1") as server:
-        config = ClientConfig(command_port=server.command_port, local_address="127.0.0.1",
-                              multicast=True, multicast_interface="127.0.0.1")
+        config = ClientConfig(
+            command_port=server.command_port,
+            local_address="127.0.0.1",
+            multicast=True,
+            multicast_interface="127.0.0.1",
+        )
         with NatNetClient(config) as client:
             client.connect(timeout_s=2.0)
             server.send_raw(raw_frame)

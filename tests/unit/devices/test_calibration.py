@@ -166,11 +166,18 @@ def write_poses(path: Path, positions: np.ndarray, quats: np.ndarray, config: Se
     with RecordingWriter(path, meta) as writer:
         for i, (p, q) in enumerate(zip(positions, quats, strict=True)):
             t = i * 1_000_000_000 // RATE_HZ
-            pose = RigidBodyPose(t_ns=t, seq=i, device_t_ns=t, frame_number=i, body_id=1, body_name="robot",
-                                 position_m=(float(p[0]), float(p[1]), float(p[2])),
-                                 orientation_xyzw=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
-                                 mean_error_m=0.0002,
-                                 valid=i % 50 != 7)  # some untracked frames: skipped
+            pose = RigidBodyPose(
+                t_ns=t,
+                seq=i,
+                device_t_ns=t,
+                frame_number=i,
+                body_id=1,
+                body_name="robot",
+                position_m=(float(p[0]), float(p[1]), float(p[2])),
+                orientation_xyzw=(float(q[0]), float(q[1]), float(q[2]), float(q[3])),
+                mean_error_m=0.0002,
+                valid=i % 50 != 7,
+            )  # some untracked frames: skipped
             writer.write("bc/cal/optitrack/pose", pose, t)
 
 

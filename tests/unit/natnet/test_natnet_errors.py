@@ -23,9 +23,15 @@ from devices.natnet.simple import KeepAlive, RequestModelDef
 from devices.natnet.version import Version
 
 FIXTURE_NAMES = [
-    "connect_packet_v3.bin", "discovery_packet_v3.bin", "echorequest_packet_v3.bin",
-    "echoresponse_packet_v3.bin", "mocapframe_packet_occluded_v3.bin", "mocapframe_packet_v3.bin",
-    "modeldef_packet_v3.bin", "requestmodeldef_packet_v3.bin", "serverinfo_packet_v3.bin",
+    "connect_packet_v3.bin",
+    "discovery_packet_v3.bin",
+    "echorequest_packet_v3.bin",
+    "echoresponse_packet_v3.bin",
+    "mocapframe_packet_occluded_v3.bin",
+    "mocapframe_packet_v3.bin",
+    "modeldef_packet_v3.bin",
+    "requestmodeldef_packet_v3.bin",
+    "serverinfo_packet_v3.bin",
 ]
 VERSIONS = st.sampled_from(
     [Version(2, 0), Version(2, 9), Version(3, 0), Version(4, 0), Version(4, 1), Version(4, 2)]
@@ -123,8 +129,9 @@ def test_random_bytes_raise_only_natnet_errors(data: bytes, version: Version) ->
 
 
 @FUZZ
-@given(message_id=st.sampled_from([*MessageId, 11, 99, 65535]), payload=st.binary(max_size=400),
-       version=VERSIONS)
+@given(
+    message_id=st.sampled_from([*MessageId, 11, 99, 65535]), payload=st.binary(max_size=400), version=VERSIONS
+)
 def test_random_payloads_behind_a_valid_header_raise_only_natnet_errors(
     message_id: int, payload: bytes, version: Version
 ) -> None:
@@ -133,8 +140,12 @@ def test_random_payloads_behind_a_valid_header_raise_only_natnet_errors(
 
 
 @FUZZ
-@given(name=st.sampled_from(FIXTURE_NAMES), cut=st.integers(0, 400), flips=st.lists(st.tuples(
-    st.integers(0, 400), st.integers(1, 255)), max_size=4), version=VERSIONS)
+@given(
+    name=st.sampled_from(FIXTURE_NAMES),
+    cut=st.integers(0, 400),
+    flips=st.lists(st.tuples(st.integers(0, 400), st.integers(1, 255)), max_size=4),
+    version=VERSIONS,
+)
 def test_damaged_fixtures_raise_only_natnet_errors(
     name: str, cut: int, flips: list[tuple[int, int]], version: Version, packet: Callable[[str], bytes]
 ) -> None:

@@ -32,8 +32,18 @@ from devices.natnet.sender import Connect, ConnectionOptions, Sender, ServerInfo
 from devices.natnet.simple import MessageString, Request, Response
 from devices.natnet.version import NATNET_3_0, NATNET_4_0, NATNET_4_1, NATNET_4_2, Version
 
-VERSIONS = [Version(2, 0), Version(2, 5), Version(2, 6), Version(2, 9), Version(2, 11),
-            Version(3, 0), Version(3, 1), Version(4, 0), Version(4, 1), Version(4, 2)]
+VERSIONS = [
+    Version(2, 0),
+    Version(2, 5),
+    Version(2, 6),
+    Version(2, 9),
+    Version(2, 11),
+    Version(3, 0),
+    Version(3, 1),
+    Version(4, 0),
+    Version(4, 1),
+    Version(4, 2),
+]
 
 
 def body(body_id: int, v: Version, params: int = 1) -> RigidBody:
@@ -45,14 +55,25 @@ def body(body_id: int, v: Version, params: int = 1) -> RigidBody:
     else:
         markers = (RigidBodyMarkerData((0.5, 0.25, -0.125)),)
     error = 0.0009765625 if v.at_least(2) else 0.0
-    return RigidBody(body_id, (0.5, 1.25, -0.75), (0.0, 0.5, 0.0, -0.875), error,
-                     params if v.at_least(2, 6) else 1, markers)
+    return RigidBody(
+        body_id,
+        (0.5, 1.25, -0.75),
+        (0.0, 0.5, 0.0, -0.875),
+        error,
+        params if v.at_least(2, 6) else 1,
+        markers,
+    )
 
 
 def frame_for(v: Version) -> FrameOfData:
     """A frame with every section this version carries filled, and float32-exact values."""
-    marker = LabeledMarker(7 << 16 | 2, (0.5, 0.5, 0.5), 0.0234375,
-                           11 if v.at_least(2, 6) else 0, 0.00048828125 if v.at_least(3) else 0.0)
+    marker = LabeledMarker(
+        7 << 16 | 2,
+        (0.5, 0.5, 0.5),
+        0.0234375,
+        11 if v.at_least(2, 6) else 0,
+        0.00048828125 if v.at_least(3) else 0.0,
+    )
     asset = Asset(9, (body(90, NATNET_3_0),), (LabeledMarker(9 << 16 | 1, (1.0, 1.0, 1.0), 0.5, 2, 0.25),))
     return FrameOfData(
         frame_number=269007,
@@ -78,10 +99,20 @@ def frame_for(v: Version) -> FrameOfData:
 
 def modeldefs_for(v: Version) -> ModelDefinitions:
     markers = (RigidBodyMarker((0.5, 0.0, 0.25), 4, "tip" if v.at_least(4) else ""),) if v.at_least(3) else ()
-    rb = RigidBodyDescription("robot" if v.at_least(2) else "", 1, -1, (0.0, 0.125, 0.0), markers,
-                              (0.0, 0.0, 0.5, 0.875) if v.at_least(4, 2) else None)
-    descriptions: list = [rb, MarkerSetDescription("robot", ("m1", "m2")), SkeletonDescription("s", 3, (rb,)),
-                          CameraDescription("cam0", (1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0))]
+    rb = RigidBodyDescription(
+        "robot" if v.at_least(2) else "",
+        1,
+        -1,
+        (0.0, 0.125, 0.0),
+        markers,
+        (0.0, 0.0, 0.5, 0.875) if v.at_least(4, 2) else None,
+    )
+    descriptions: list = [
+        rb,
+        MarkerSetDescription("robot", ("m1", "m2")),
+        SkeletonDescription("s", 3, (rb,)),
+        CameraDescription("cam0", (1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0)),
+    ]
     if v.at_least(4, 1):
         descriptions.append(RawDescription(3, b"force plate bytes kept as they came"))
     return ModelDefinitions(tuple(descriptions))

@@ -115,8 +115,9 @@ def test_gaze_never_jumps_between_75_hz_samples(sixteen_people: list[TrialRun]) 
         if not moving:
             assert step == 0.0, (t1, step)
             continue
-        peak_mm_per_ns = max(1.875 * np.hypot(*np.subtract(s.to_mm, s.from_mm)) / (s.end_ns - s.start_ns)
-                             for s in moving)
+        peak_mm_per_ns = max(
+            1.875 * np.hypot(*np.subtract(s.to_mm, s.from_mm)) / (s.end_ns - s.start_ns) for s in moving
+        )
         assert step <= peak_mm_per_ns * (t2 - t1) + 1e-6, (t1, step)
 
 
@@ -152,8 +153,9 @@ def test_planning_glances_competitors_and_missing_looks(sixteen_people: list[Tri
             no_look += ep.target_id not in runs
             competitors += sum(t != ep.target_id for t in runs) >= 1
             if ep.kind == "pick":
-                same_type = {t for t in runs if t and t.startswith("cell/")
-                             and r.block_types[t] == ep.block_type}
+                same_type = {
+                    t for t in runs if t and t.startswith("cell/") and r.block_types[t] == ep.block_type
+                }
                 triples = zip(runs, runs[1:], runs[2:], strict=False)
                 back_and_forth += any(a == c == ep.target_id and b in same_type for a, b, c in triples)
     n_picks = n / 2
@@ -170,13 +172,23 @@ def test_trending_choice_between_candidate_cells(sixteen_people: list[TrialRun])
                 continue
             gaze = [s for s in r.gaze if ep.start_ns <= s.end_ns < ep.action_ns]
             runs = looks(gaze, ep.start_ns, ep.action_ns)
-            rivals = [t for t, _ in runs if t != ep.target_id and t and t.startswith("cell/")
-                      and r.block_types[t] == ep.block_type]
+            rivals = [
+                t
+                for t, _ in runs
+                if t != ep.target_id and t and t.startswith("cell/") and r.block_types[t] == ep.block_type
+            ]
             chosen = [i for i, (t, _) in enumerate(runs) if t == ep.target_id]
             if rivals and len(chosen) >= 3:
                 trending += 1
-                dwell = [sum(1 for s in gaze if s.target_id == ep.target_id and runs[i][1] <= s.end_ns
-                             < (runs[i + 1][1] if i + 1 < len(runs) else ep.action_ns)) for i in chosen]
+                dwell = [
+                    sum(
+                        1
+                        for s in gaze
+                        if s.target_id == ep.target_id
+                        and runs[i][1] <= s.end_ns < (runs[i + 1][1] if i + 1 < len(runs) else ep.action_ns)
+                    )
+                    for i in chosen
+                ]
                 growing += dwell[-1] >= dwell[0]
     assert trending >= 20
     assert growing / trending > 0.7

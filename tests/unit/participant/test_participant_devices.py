@@ -36,10 +36,14 @@ def wandering_gaze(seconds: float, seed: int = 0) -> GazeTrack:
 
 def moving_tip() -> TipTrack:
     track = TipTrack()
-    track.add(TipSegment(t_ns=0, start_ns=0, end_ns=S, from_mm=(442.8, 400.0, 250.0),
-                         to_mm=(150.0, 100.0, 20.0)))
-    track.add(TipSegment(t_ns=0, start_ns=2 * S, end_ns=3 * S, from_mm=(150.0, 100.0, 20.0),
-                         to_mm=(700.0, 300.0, 30.0)))
+    track.add(
+        TipSegment(t_ns=0, start_ns=0, end_ns=S, from_mm=(442.8, 400.0, 250.0), to_mm=(150.0, 100.0, 20.0))
+    )
+    track.add(
+        TipSegment(
+            t_ns=0, start_ns=2 * S, end_ns=3 * S, from_mm=(150.0, 100.0, 20.0), to_mm=(700.0, 300.0, 30.0)
+        )
+    )
     return track
 
 

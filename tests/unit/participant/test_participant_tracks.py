@@ -65,8 +65,9 @@ def test_old_segments_are_pruned_without_changing_the_answer() -> None:
 
 def test_tip_track_moves_in_three_dimensions() -> None:
     track = TipTrack()
-    track.add(TipSegment(t_ns=0, start_ns=0, end_ns=1000 * MS, from_mm=(0.0, 0.0, 100.0),
-                         to_mm=(100.0, 50.0, 20.0)))
+    track.add(
+        TipSegment(t_ns=0, start_ns=0, end_ns=1000 * MS, from_mm=(0.0, 0.0, 100.0), to_mm=(100.0, 50.0, 20.0))
+    )
     x, y, z = track.at(500 * MS)
     assert np.allclose((x, y, z), (50.0, 25.0, 60.0))
     assert track.at(2000 * MS) == (100.0, 50.0, 20.0)

@@ -11,6 +11,8 @@ import pytest
 from predictor.cli import evaluate_main, train_main
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError
+from predictor.evaluate import EvalConfig, evaluate
+from predictor.models import FeatureParams
 from predictor.protocols import splits
 
 MODELS = {"svm", "nearest", "dwell", "boost"}
@@ -79,3 +81,16 @@ def test_low_chance_subsets(study: Path) -> None:
 def test_bad_input_is_an_exit_status(tmp_path: Path) -> None:
     assert evaluate_main([tmp_path / "missing"], tmp_path / "out", "both", None) == 2
     assert evaluate_main([tmp_path], tmp_path / "out", "leave-one-out", None) == 2
+
+
+def test_gap_comparison_read_off_the_sweep_equals_its_own_run(study: Path) -> None:
+    """With kfold5 in the protocols the configured fill's comparison comes from its sweep at shift 0;
+    without, it is a cross-validation of its own: both must give the same numbers."""
+    ds = load_dataset([study])
+    config = EvalConfig(FeatureParams(gap_fill="hold"), max_prior_s=0.1)
+    read_off = evaluate(ds, ("kfold5",), config, ("hold", "zero")).gap_fill_comparison
+    own = evaluate(ds, ("participant",), config, ("zero", "hold")).gap_fill_comparison
+    assert read_off is not None and own is not None
+    assert list(read_off) == ["hold", "zero"] and list(own) == ["zero", "hold"]
+    assert read_off == own
+    assert set(read_off["hold"]["place"]) == {"svm", "dwell"}

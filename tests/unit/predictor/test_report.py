@@ -59,17 +59,31 @@ def _state(t_ns: int, seq: int) -> GameState:
         for k, s in enumerate(STOCK)
     ] + [
         GameObject(
-            id=c, kind="cell", block_type=i % 4, orientation=0, x_mm=400.0 + 77 * (i % 6),
-            y_mm=130.0 + 77 * (i // 6), size_mm=65, complete=c in done,
+            id=c,
+            kind="cell",
+            block_type=i % 4,
+            orientation=0,
+            x_mm=400.0 + 77 * (i % 6),
+            y_mm=130.0 + 77 * (i // 6),
+            size_mm=65,
+            complete=c in done,
         )
         for i, c in enumerate(CELLS)
     ]
     held = _held_at(t_ns)
     return GameState(
-        t_ns=t_ns, seq=seq, trial=0, running=True, objects=objects,
+        t_ns=t_ns,
+        seq=seq,
+        trial=0,
+        running=True,
+        objects=objects,
         held=None if held is None else HeldPiece(block_type=held, orientation=0, from_id=f"stock/{held}"),
-        gripper="open" if held is None else "closed", gripper_progress=0.0, tip_x_mm=None, tip_y_mm=None,
-        placed=len(done), to_place=24,
+        gripper="open" if held is None else "closed",
+        gripper_progress=0.0,
+        tip_x_mm=None,
+        tip_y_mm=None,
+        placed=len(done),
+        to_place=24,
     )
 
 
@@ -85,14 +99,25 @@ def _prediction(t_ns: int, seq: int) -> IntentPrediction | None:
     rest = 0.2 / (len(ids) - 1)
     candidates = [Candidate(id=i, probability=0.8 if i == predicted else rest) for i in ids]
     return IntentPrediction(
-        t_ns=t_ns, seq=seq, action=action, candidates=candidates, predicted_id=predicted,
-        compute_ns=50_000, model="svm",
+        t_ns=t_ns,
+        seq=seq,
+        action=action,
+        candidates=candidates,
+        predicted_id=predicted,
+        compute_ns=50_000,
+        model="svm",
     )
 
 
 def write_recording(path: Path, with_predictor: bool = True) -> Path:
-    meta = {"participant": "P07", "session": KEYS.session, "trial": "2", "trial_name": "main-2",
-            "source": "live", "time_scale": str(TIME_SCALE)}
+    meta = {
+        "participant": "P07",
+        "session": KEYS.session,
+        "trial": "2",
+        "trial_name": "main-2",
+        "source": "live",
+        "time_scale": str(TIME_SCALE),
+    }
     lag_ns = round(LATENCY_REAL_MS * MS * TIME_SCALE)  # session ns
     with RecordingWriter(path, meta) as w:
         for seq, t_ns in enumerate(range(NS - 40 * MS, 26 * NS, NS // 30)):
@@ -105,8 +130,9 @@ def write_recording(path: Path, with_predictor: bool = True) -> Path:
             for t_ns in range(NS, 26 * NS, 10 * MS):
                 p = _prediction(t_ns, 0)
                 if p is not None:
-                    p = IntentPrediction(**{**{f: getattr(p, f) for f in p.__struct_fields__},
-                                            "seq": seqs[p.action]})
+                    p = IntentPrediction(
+                        **{**{f: getattr(p, f) for f in p.__struct_fields__}, "seq": seqs[p.action]}
+                    )
                     seqs[p.action] += 1
                     stream = INTENT_PICK if p.action == "pick" else INTENT_PLACE
                     w.write(KEYS.data(*stream), p, t_ns + lag_ns)
