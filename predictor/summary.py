@@ -23,18 +23,18 @@ N_SUMMARY = 8
 
 
 def summarise(p: FloatArray, rate_hz: float) -> FloatArray:
-    """Summary features (n, 8) of profiles ``p`` (n, W)."""
-    w = p.shape[1]
+    """Summary features (n, 8) of profiles ``p`` (n, W). The five weighted means (whole window, last
+    0.5 s and 1 s, the two recency weightings) are one matrix product: one pass over ``p``."""
+    n, w = p.shape
     age_s = (w - 1 - np.arange(w)) / rate_hz
-    recent = [p[:, age_s < s].mean(axis=1) for s in (0.5, 1.0)]
-    decays = [np.exp(-age_s / tau).astype(p.dtype) for tau in (0.25, 1.0)]
-    weighted = [p @ (k / k.sum()) for k in decays]
+    weights = [np.ones(w)] + [(age_s < s).astype(np.float64) for s in (0.5, 1.0)]
+    weights += [np.exp(-age_s / tau) for tau in (0.25, 1.0)]
+    means = p @ np.stack([k / k.sum() for k in weights], axis=1).astype(p.dtype)
     on = p > 0.5
-    any_on = on.any(axis=1)
     last_on = w - 1 - np.argmax(on[:, ::-1], axis=1)
+    any_on = on[np.arange(n), last_on]  # argmax finds an "on" sample if there is one
     since_s = np.where(any_on, (w - 1 - last_on) / rate_hz, w / rate_hz)
-    cols = [p.mean(axis=1), *recent, *weighted, p[:, -1], on.mean(axis=1), since_s]
-    return np.stack(cols, axis=1)
+    return np.column_stack([means, p[:, -1], np.count_nonzero(on, axis=1) / w, since_s])
 
 
 class ProfileSummary(TransformerMixin, BaseEstimator):

@@ -8,7 +8,7 @@ import pytest
 from predictor.features import PickProfile, PlaceProfile
 from predictor.features import PlaceProfile as _PlaceProfile
 from predictor.series import fill_hold, fill_interpolate, grid_ns, resample, vap
-from predictor.summary import ProfileSummary
+from predictor.summary import ProfileSummary, summarise
 
 W = 300
 
@@ -79,3 +79,21 @@ def test_resample_75hz_keeps_samples_and_gaps() -> None:
     t2 = np.arange(40, dtype=np.int64) * 6_666_667
     out2 = resample(t2, np.column_stack([t2 / 1e6, t2 * 0.0]), grid_ns(0, int(t2[-1]), 75.0))
     np.testing.assert_allclose(out2[:, 0], grid_ns(0, int(t2[-1]), 75.0) / 1e6, atol=1e-3)
+
+
+def test_summary_features_by_hand() -> None:
+    """On for the last 0.4 s (30 samples), off before: every summary column by hand."""
+    p = np.zeros((3, W), dtype=np.float32)
+    p[0, -30:] = 1.0
+    p[2, W - 1 - 75] = 0.9  # one sample on, 1 s before the window's end
+    s = summarise(p, 75.0)
+    age = np.arange(W)[::-1] / 75.0  # age of each sample, newest last
+
+    def weighted(tau: float) -> float:
+        k = np.exp(-age / tau)
+        return float(k[-30:].sum() / k.sum())
+
+    expected = [30 / W, 30 / 38, 30 / 75, weighted(0.25), weighted(1.0), 1.0, 30 / W, 0.0]
+    np.testing.assert_allclose(s[0], expected, rtol=1e-6)
+    np.testing.assert_allclose(s[1], [0, 0, 0, 0, 0, 0, 0, W / 75.0])  # never on: 4 s since
+    assert s[2, 7] == pytest.approx(1.0) and s[2, 6] == pytest.approx(1 / W)
