@@ -33,7 +33,7 @@ def plot_accuracy(report: dict[str, Any], out: Path, paper: dict[str, list[list[
     """One figure per protocol: accuracy vs t_prior for pick and place, all models, chance, paper."""
     paths = []
     for protocol, by_action in report["protocols"].items():
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+        fig, axes = plt.subplots(1, 2, figsize=(13.5, 4.5), sharey=True)
         for ax, action in zip(axes, ("pick", "place"), strict=True):
             block = by_action.get(action)
             if block is None:
@@ -59,7 +59,7 @@ def plot_accuracy(report: dict[str, Any], out: Path, paper: dict[str, list[list[
             )
             ax.grid(alpha=0.3)
         axes[0].set_ylabel("accuracy")
-        axes[1].legend(fontsize=7, loc="upper left")
+        axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # outside: hides no curve
         fig.tight_layout()
         path = out / f"accuracy_{protocol}.png"
         fig.savefig(path, dpi=110)
