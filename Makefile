@@ -20,6 +20,7 @@ test: $(STAMP) lint mcap-check-deps
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
 # Foxglove's MCAP reader (@mcap/core) checks our recordings in the tests; skipped (and those

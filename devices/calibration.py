@@ -294,8 +294,10 @@ def calibrate_tip_main(recording: Path, out: Path) -> int:
         print(f"blockcopy calibrate tip: {err}", file=sys.stderr)
         return 1
     tip_mm = ", ".join(f"{v * 1000:.2f}" for v in result.tip_offset_body_m)
-    comment = (f"blockcopy calibrate tip {recording}: {len(samples.t_ns)} poses, "
-               f"RMS residual {result.rms_residual_mm:.2f} mm")
+    comment = (
+        f"blockcopy calibrate tip {recording}: {len(samples.t_ns)} poses, "
+        f"RMS residual {result.rms_residual_mm:.2f} mm"
+    )
     _write_fragment(out, comment, {"robot": {"tip_m": _floats(result.tip_offset_body_m, 6)}})
     print(f"tip offset (body frame): ({tip_mm}) mm")
     print(f"pivot (mocap frame): ({', '.join(f'{v:.4f}' for v in result.pivot_point_world_m)}) m")

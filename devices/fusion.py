@@ -91,7 +91,6 @@ class Fusion:
             source_seq=msg.seq,
         )
 
-
     # --- many samples at once (the batch simulator) ---------------------------------------------
 
     @staticmethod

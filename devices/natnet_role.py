@@ -119,8 +119,12 @@ def connect(client: NatNetClient, ctx: RoleContext, bus: Bus) -> bool:
             continue
         log.info(
             "connected to %s %s at %s: NatNet %s, data port %s, bodies %s",
-            info.app_name, info.app_version, where, info.natnet_version,
-            client.data_address, client.body_names(),
+            info.app_name,
+            info.app_version,
+            where,
+            info.natnet_version,
+            client.data_address,
+            client.body_names(),
         )
         return True
     return False
@@ -230,12 +234,14 @@ def simulated_body(key: int | str) -> TrackedBody:
     return TrackedBody(key if isinstance(key, int) else 1, str(key))
 
 
-def simulated_frame(number: int, body: TrackedBody, sample: tuple[Vec3, Quat, bool], device_t_ns: int,
-                    transmit_t_ns: int) -> FrameOfData:
+def simulated_frame(
+    number: int, body: TrackedBody, sample: tuple[Vec3, Quat, bool], device_t_ns: int, transmit_t_ns: int
+) -> FrameOfData:
     """One frame carrying ``body``; the ticks put mid-exposure at ``device_t_ns``."""
     position, orientation, valid = sample
-    rigid = RigidBody(body.id, position, orientation, 0.0002 if valid else 0.0,
-                      params=TRACKING_VALID if valid else 0)
+    rigid = RigidBody(
+        body.id, position, orientation, 0.0002 if valid else 0.0, params=TRACKING_VALID if valid else 0
+    )
     ticks_per_ns = SIM_CLOCK_HZ / 1e9
     return FrameOfData(
         number,
@@ -253,8 +259,15 @@ def _free_udp_port(host: str) -> int:
         return int(probe.getsockname()[1])
 
 
-def _send_frames(ctx: RoleContext, server: NatNetServer, body: TrackedBody, sample: SampleFn,
-                 device_offset_ns: int, rate_hz: float, done: threading.Event) -> None:
+def _send_frames(
+    ctx: RoleContext,
+    server: NatNetServer,
+    body: TrackedBody,
+    sample: SampleFn,
+    device_offset_ns: int,
+    rate_hz: float,
+    done: threading.Event,
+) -> None:
     # Only ``done`` ends this thread: checking ``ctx.stop`` here would mark the role's main loop
     # alive (the launcher's hang detection) even if it had stopped.
     ticker = Ticker(ctx.clock, rate_hz)
@@ -278,14 +291,22 @@ def run_loopback(ctx: RoleContext, bus: Bus, sample: SampleFn, device_offset_ns:
     models = ModelDefinitions((RigidBodyDescription(body.name, body.id, -1, (0.0, 0.0, 0.0)),))
     done = threading.Event()
     with NatNetServer(info, models, host=host) as server:
-        config = replace(client_config(cfg.natnet), server_address=host, command_port=server.command_port,
-                         local_address=host, data_port=data_port, multicast=False)
+        config = replace(
+            client_config(cfg.natnet),
+            server_address=host,
+            command_port=server.command_port,
+            local_address=host,
+            data_port=data_port,
+            multicast=False,
+        )
         with NatNetClient(config, clock=ctx.clock.now_ns) as client:
             if not connect(client, ctx, bus):
                 return 0
             resolved = resolve_body(client, cfg.rigid_body)
             sender = threading.Thread(
-                target=_send_frames, name="natnet-sim-sender", daemon=True,
+                target=_send_frames,
+                name="natnet-sim-sender",
+                daemon=True,
                 args=(ctx, server, body, sample, device_offset_ns, cfg.rate_hz, done),
             )
             bus.set_state("ready", f"simulated NatNet {client.version} on {host}:{server.command_port}")

@@ -20,7 +20,7 @@ SIM_DEVICE_OFFSET_NS = 1_000_000_000_000
 
 def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     from devices.participant.tracks import TipTrack
-    from devices.simulated import SimulatedMocap
+    from devices.simulated import SimulatedMocap, simulated_pose
 
     cfg = ctx.config.roles.optitrack
     assert cfg is not None
@@ -41,17 +41,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         t = ticker.wait()
         position, orientation, valid = mocap.sample(track, t)
         pub.publish(
-            RigidBodyPose(
-                t_ns=t,
-                device_t_ns=t + SIM_DEVICE_OFFSET_NS,
-                frame_number=frame,
-                body_id=body_id,
-                body_name=name,
-                position_m=position,
-                orientation_xyzw=orientation,
-                mean_error_m=0.0002 if valid else 0.0,
-                valid=valid,
-            )
+            simulated_pose(t, frame, body_id, name, position, orientation, valid, SIM_DEVICE_OFFSET_NS)
         )
         frame += 1
     return 0

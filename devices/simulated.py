@@ -34,6 +34,7 @@ from runtime.geometry_many import (
     normalise,
     to_world_m_many,
 )
+from runtime.messages import RigidBodyPose
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -263,8 +264,10 @@ class SimulatedMocap:
         rotations = self.rotations_many(t_ns)
         noise = self._rng.normal(0.0, self._noise_m, size=(len(t_ns), 3))
         return MocapBlock(
-            np.asarray(t_ns, dtype=np.int64), matrix_to_quat_many(rotations),
-            matvec(rotations, self.robot.tip_m), noise,
+            np.asarray(t_ns, dtype=np.int64),
+            matrix_to_quat_many(rotations),
+            matvec(rotations, self.robot.tip_m),
+            noise,
         )
 
     def positions_many(self, block: MocapBlock, tip_track: PointTrackMany, start: int = 0) -> Array:
@@ -415,3 +418,34 @@ class SimulatedEyeTracker:
 
 def _vec3(a: Array) -> Vec3:
     return (float(a[0]), float(a[1]), float(a[2]))
+
+
+#: The mean marker residual a simulated frame reports (Motive reports one per rigid body), metres.
+SIM_MEAN_ERROR_M = 0.0002
+
+
+def simulated_pose(
+    t_ns: int,
+    frame: int,
+    body_id: int,
+    body_name: str,
+    position_m: Vec3,
+    orientation_xyzw: Quat,
+    valid: bool,
+    device_offset_ns: int,
+    seq: int = 0,
+) -> RigidBodyPose:
+    """One simulated motion-capture frame, as the live simulated OptiTrack and the batch simulator
+    both publish it: the device clock ``device_offset_ns`` ahead of the session's."""
+    return RigidBodyPose(
+        t_ns=t_ns,
+        seq=seq,
+        device_t_ns=t_ns + device_offset_ns,
+        frame_number=frame,
+        body_id=body_id,
+        body_name=body_name,
+        position_m=position_m,
+        orientation_xyzw=orientation_xyzw,
+        mean_error_m=SIM_MEAN_ERROR_M if valid else 0.0,
+        valid=valid,
+    )

@@ -59,7 +59,6 @@ from runtime.messages import (
     HandleCommand,
     HandleEvent,
     Message,
-    RigidBodyPose,
     ScreenGaze,
     SessionEvent,
     TipPosition,
@@ -399,6 +398,8 @@ class BatchSession:
         return block
 
     def _publish_poses(self, block: _PoseBlock, start: int, end: int) -> None:
+        from devices.simulated import simulated_pose
+
         ts = block.samples.t_ns[start:end].tolist()
         positions = block.positions[start:end].tolist()
         quats = block.samples.orientations_xyzw[start:end].tolist()
@@ -413,17 +414,16 @@ class BatchSession:
         for i, t in enumerate(ts):
             seq = first + i
             if self._writer is not None:
-                pose = RigidBodyPose(
-                    t_ns=t,
-                    seq=seq,
-                    device_t_ns=t + offset,
-                    frame_number=seq,
-                    body_id=self.body_id,
-                    body_name=self.body_name,
-                    position_m=tuple(positions[i]),
-                    orientation_xyzw=tuple(quats[i]),
-                    mean_error_m=0.0002,
-                    valid=True,
+                pose = simulated_pose(
+                    t,
+                    seq,
+                    self.body_id,
+                    self.body_name,
+                    tuple(positions[i]),
+                    tuple(quats[i]),
+                    True,
+                    offset,
+                    seq,
                 )
                 self._queue(pose_key, pose)
             x, y, z = tips[i]

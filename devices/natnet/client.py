@@ -234,8 +234,13 @@ class NatNetClient:
         self._counters[kind] += 1
         if kind not in self._logged:
             self._logged.add(kind)
-            log.warning("dropped a %s NatNet packet from %s:%d: %s (further ones only counted)",
-                        kind, source[0], source[1], err)
+            log.warning(
+                "dropped a %s NatNet packet from %s:%d: %s (further ones only counted)",
+                kind,
+                source[0],
+                source[1],
+                err,
+            )
 
     # --- sending -----------------------------------------------------------------------------
 

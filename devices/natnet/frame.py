@@ -77,7 +77,15 @@ class FrameOfData:
         plates = _read_section(r, v, "force plates", 8, AnalogData.read) if v.at_least(2, 9) else ()
         devices = _read_section(r, v, "devices", 8, AnalogData.read) if v.at_least(2, 11) else ()
         return cls(
-            frame_number, marker_sets, others, bodies, skeletons, assets, labeled, plates, devices,
+            frame_number,
+            marker_sets,
+            others,
+            bodies,
+            skeletons,
+            assets,
+            labeled,
+            plates,
+            devices,
             *_read_suffix(r, v),
         )
 

@@ -32,9 +32,21 @@ from devices.natnet.version import NATNET_3_0, Version, check_supported
 from devices.natnet.wire import Reader, Writer
 
 Packet: TypeAlias = (
-    Connect | Discovery | ServerInfo | Request | Response | RequestModelDef | ModelDefinitions
-    | RequestFrameOfData | FrameOfData | MessageString | Disconnect | KeepAlive | EchoRequest
-    | EchoResponse | UnrecognizedRequest
+    Connect
+    | Discovery
+    | ServerInfo
+    | Request
+    | Response
+    | RequestModelDef
+    | ModelDefinitions
+    | RequestFrameOfData
+    | FrameOfData
+    | MessageString
+    | Disconnect
+    | KeepAlive
+    | EchoRequest
+    | EchoResponse
+    | UnrecognizedRequest
 )
 
 _HEADER = struct.Struct("<HH")
@@ -43,9 +55,21 @@ HEADER_BYTES = _HEADER.size
 PACKET_TYPES: dict[MessageId, type[Packet]] = {
     cls.message_id: cls
     for cls in (
-        Connect, Discovery, ServerInfo, Request, Response, RequestModelDef, ModelDefinitions,
-        RequestFrameOfData, FrameOfData, MessageString, Disconnect, KeepAlive, EchoRequest,
-        EchoResponse, UnrecognizedRequest,
+        Connect,
+        Discovery,
+        ServerInfo,
+        Request,
+        Response,
+        RequestModelDef,
+        ModelDefinitions,
+        RequestFrameOfData,
+        FrameOfData,
+        MessageString,
+        Disconnect,
+        KeepAlive,
+        EchoRequest,
+        EchoResponse,
+        UnrecognizedRequest,
     )
 }
 

@@ -154,5 +154,3 @@ def default_server_info(
     """A server description for our own test and simulation server."""
     sender = Sender(name, Version(0, 1), natnet_version)
     return ServerInfo(sender, clock_hz, data_port, multicast, group)
-
-

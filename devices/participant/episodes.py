@@ -163,13 +163,15 @@ class EpisodePlanner:
         free_ns = max(hand_free_ns, tip_from[0])
         reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, target, free_ns, act_ns)
         tip = TipSegment(
-            t_ns=0, start_ns=reach_start, end_ns=reach_end, from_mm=tip_from[1], to_mm=goal,
+            t_ns=0,
+            start_ns=reach_start,
+            end_ns=reach_end,
+            from_mm=tip_from[1],
+            to_mm=goal,
             target_id=target.id,
         )
         no_look = bool(self.rng.random() < self.p.p_no_look)
-        segments, gaze_end = self._pick_gaze(
-            open_cells, pieces, target, dest, gaze_from, act_ns, no_look
-        )
+        segments, gaze_end = self._pick_gaze(open_cells, pieces, target, dest, gaze_from, act_ns, no_look)
         commands: list[tuple[Command, Gate]] = [(s, "") for s in segments]
         commands.append((tip, ""))
         commands.append((HandleCommand(t_ns=0, at_ns=act_ns, kind="trigger_down"), "pick"))
@@ -261,15 +263,34 @@ class EpisodePlanner:
         goal = self._tip_goal(dest)
         free_ns = max(held_ns + round(p.hand_reaction_s * S), tip_from[0])
         reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, dest, free_ns, act_ns)
-        commands.append((TipSegment(t_ns=0, start_ns=reach_start, end_ns=reach_end, from_mm=tip_from[1],
-                                    to_mm=goal, target_id=dest.id), "held"))
+        commands.append(
+            (
+                TipSegment(
+                    t_ns=0,
+                    start_ns=reach_start,
+                    end_ns=reach_end,
+                    from_mm=tip_from[1],
+                    to_mm=goal,
+                    target_id=dest.id,
+                ),
+                "held",
+            )
+        )
         no_look = bool(self.rng.random() < p.p_no_look)
         segments, gaze_end = self._place_gaze(scene, open_cells, matching, dest, gaze_from, act_ns, no_look)
         commands = [(s, "") for s in segments] + commands
         commands.append((HandleCommand(t_ns=0, at_ns=act_ns, kind="trigger_up"), "release"))
         return Plan(
-            "place", dest, act_ns, commands, gaze_end, (reach_end, goal), dest=dest,
-            expected_orientation=(held_orientation + presses) % 4, intend_wrong=wrong, presses=presses,
+            "place",
+            dest,
+            act_ns,
+            commands,
+            gaze_end,
+            (reach_end, goal),
+            dest=dest,
+            expected_orientation=(held_orientation + presses) % 4,
+            intend_wrong=wrong,
+            presses=presses,
             no_look=no_look,
         )
 
@@ -321,7 +342,8 @@ class EpisodePlanner:
         t0, p0 = gaze_from
         filler_at = 0 if no_look else 1  # the first look after the pick goes to the destination
         segments, t_land = g.approach(t0, p0, aims, filler, filler_at, final, max(act_ns - look, t0))
-        leave_ns = max(act_ns + self._normal_ns(p.after_place_mean_s, p.after_place_sd_s, 0.15, 1.0),
-                       t_land + 100 * MS)
+        leave_ns = max(
+            act_ns + self._normal_ns(p.after_place_mean_s, p.after_place_sd_s, 0.15, 1.0), t_land + 100 * MS
+        )
         segments += g.dwell(t_land, final.point_mm, final_obj, leave_ns)
         return segments, (leave_ns, segments[-1].to_mm)

@@ -165,8 +165,15 @@ class SimulatedParticipant:
         last = self._plan
         prefer = last.dest.id if last is not None and last.intend_wrong and last.dest is not None else None
         plan = self._planner.pick(
-            Scene.from_state(state), start_ns, hand_free_ns, self._gaze_end, self._tip_end,
-            self._believed_done(state.t_ns), self._returning_type, prefer, retry,
+            Scene.from_state(state),
+            start_ns,
+            hand_free_ns,
+            self._gaze_end,
+            self._tip_end,
+            self._believed_done(state.t_ns),
+            self._returning_type,
+            prefer,
+            retry,
         )
         self._install(plan)
         self._delays = 0
@@ -177,7 +184,11 @@ class SimulatedParticipant:
         pick = self._plan
         assert pick is not None
         plan = self._planner.place(
-            Scene.from_state(state), pick, pick.target.orientation, self._gaze_end, self._tip_end,
+            Scene.from_state(state),
+            pick,
+            pick.target.orientation,
+            self._gaze_end,
+            self._tip_end,
             self._believed_done(state.t_ns),
         )
         self._install(plan)
