@@ -255,10 +255,10 @@ def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
     (five folds on two cores would leave one core idle for a fifth of the time)."""
     jobs = [(k, (cv.rows, train, test, cv.config)) for k, cv in enumerate(cvs) for train, test in cv.folds]
     order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][1]))
-    outcomes = _run_folds([jobs[j][1] for j in order])
+    done = dict(zip(order, _run_folds([jobs[j][1] for j in order]), strict=True))
     per_cv: list[list[_FoldOutcome]] = [[] for _ in cvs]
-    for j, outcome in zip(order, outcomes, strict=True):
-        per_cv[jobs[j][0]].append(outcome)
+    for j, (k, _) in enumerate(jobs):  # merged in fold order, whatever order they ran in
+        per_cv[k].append(done[j])
     return [_merge(cv.rows, cv.config, outs) for cv, outs in zip(cvs, per_cv, strict=True)]
 
 
