@@ -75,7 +75,7 @@ def plot_profiles(
     out: Path,
 ) -> Path | None:
     """Each example episode's candidate probabilities against time before the action (at 0)."""
-    items = [(a, e, p) for a, by_ep in examples.items() for e, p in list(by_ep.items())[:MAX_PROFILES]]
+    items = [(a, e, by_ep[e]) for a, by_ep in examples.items() for e in sorted(by_ep)[:MAX_PROFILES]]
     if not items:
         return None
     fig, axes = plt.subplots(len(items), 1, figsize=(8, 2.6 * len(items)), squeeze=False)
