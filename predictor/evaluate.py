@@ -229,12 +229,6 @@ def _fold(
     )
 
 
-def cross_validate(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> SweepResult:
-    """Every fold of ``protocol``: fit at t_prior = 0 on the training episodes, sweep the test ones.
-    Folds run in worker processes (``config.n_jobs``) when there are enough rows."""
-    return run_all([plan(dataset, rows, protocol, config)])[0]
-
-
 @dataclass(frozen=True)
 class CrossValidation:
     """One cross-validation to run: an action's rows, the folds of a protocol, a configuration."""
@@ -373,13 +367,13 @@ def evaluate(
     (the same folds, models and seed, so the same numbers)."""
     w = config.features.window
     cvs: list[CrossValidation] = []
-    keys: list[tuple[str, Action]] = []
+    keys: list[tuple[bool, str, Action]] = []  # (a gap-fill comparison?, protocol or fill, action)
     for action in ACTIONS:
         rows = build_rows(dataset, action, w, config.max_shift)
         for protocol in protocols:
             log.info("%s %s: %d episodes, %d rows", protocol, action, len(rows.episodes), len(rows.y))
             cvs.append(plan(dataset, rows, protocol, config))
-            keys.append((protocol, action))
+            keys.append((False, protocol, action))
     chosen = tuple(m for m in gap_models if m in config.models)
     reused = config.features.gap_fill if "kfold5" in protocols else None
     for fill in gap_fills:
@@ -389,15 +383,16 @@ def evaluate(
         cfg = replace(config, features=params, max_prior_s=0.0, models=chosen, restrict_svm=False)
         for action in ACTIONS:
             cvs.append(plan(dataset, build_rows(dataset, action, w, 0), "kfold5", cfg))
-            keys.append((f"gap:{fill}", action))
+            keys.append((True, fill, action))
     out: dict[str, Any] = {}
     examples: dict[str, dict[int, NDArray[np.float64]]] = {}
     gaps: dict[str, Any] = {}
-    for (protocol, action), cv, result in zip(keys, cvs, run_all(cvs), strict=True):
+    for (is_gap, name, action), cv, result in zip(keys, cvs, run_all(cvs), strict=True):
         rows = cv.rows
-        if protocol.startswith("gap:"):
-            gaps.setdefault(protocol[4:], {})[action] = _at_zero(rows, result, chosen)
+        if is_gap:
+            gaps.setdefault(name, {})[action] = _at_zero(rows, result, chosen)
             continue
+        protocol = name
         out.setdefault(protocol, {})[action] = action_report(rows, result, config.features.rate_hz, dataset)
         examples.setdefault(action, result.examples)
         if protocol == "kfold5" and reused in gap_fills:
@@ -416,7 +411,7 @@ def _at_zero(rows: RowSet, result: SweepResult, models: tuple[str, ...]) -> dict
     }
 
 
-__all__ = ["LEARNED", "EvalConfig", "Evaluation", "action_report", "cross_validate", "evaluate"]
+__all__ = ["LEARNED", "EvalConfig", "Evaluation", "action_report", "evaluate", "plan", "run_all"]
 
 
 def evaluate_saved(
