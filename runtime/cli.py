@@ -91,6 +91,7 @@ def add_feature_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--gap-fill", choices=["zero", "hold", "interpolate"], help="tracking gaps (default: the task's)"
     )
+    parser.add_argument("--window-s", type=float, default=4.0, help="attention window (s; the paper's: 4)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -172,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
             out="out",
             sigma_mm="sigma_mm",
             gap_fill="gap_fill",
+            window_s="window_s",
         )
     )
 
@@ -198,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
             model="model",
             sigma_mm="sigma_mm",
             gap_fill="gap_fill",
+            window_s="window_s",
             max_prior_s="max_prior_s",
             compare_gaps="compare_gaps",
         )

@@ -14,6 +14,7 @@ from predictor.errors import EvaluationError
 from predictor.evaluate import EvalConfig, evaluate
 from predictor.models import FeatureParams
 from predictor.protocols import splits
+from runtime.cli import main as cli_main
 
 MODELS = {"svm", "nearest", "dwell", "boost"}
 
@@ -94,3 +95,12 @@ def test_gap_comparison_read_off_the_sweep_equals_its_own_run(study: Path) -> No
     assert list(read_off) == ["hold", "zero"] and list(own) == ["zero", "hold"]
     assert read_off == own
     assert set(read_off["hold"]["place"]) == {"svm", "dwell"}
+
+
+def test_feature_options_from_the_command_line(study: Path, tmp_path: Path) -> None:
+    args = ["evaluate", str(study), "--out", str(tmp_path), "--protocol", "kfold5", "--max-prior-s", "0.1"]
+    args += ["--window-s", "2", "--sigma-mm", "45", "--gap-fill", "zero", "--no-gap-comparison"]
+    assert cli_main(args) == 0
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["features"] == {"sigma_mm": 45.0, "window_s": 2.0, "rate_hz": 75.0, "gap_fill": "zero"}
+    assert "gap_fill_comparison" not in report and list(report["protocols"]) == ["kfold5"]
