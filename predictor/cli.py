@@ -59,6 +59,7 @@ def train_main(
     rate_hz: float = 75.0,
     gap_fill: str | None = None,
     seed: int = 0,
+    n_jobs: int = -1,
 ) -> int:
     """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``.
 
@@ -68,7 +69,7 @@ def train_main(
         unknown = [m for m in models if m not in LEARNED]
         if unknown:
             raise EvaluationError(f"cannot train {unknown}: trainable models are {list(LEARNED)}")
-        dataset = load_dataset(recordings, rate_hz)
+        dataset = load_dataset(recordings, rate_hz, n_jobs=n_jobs)
         params = FeatureParams(
             resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, resolve_gap_fill(gap_fill, dataset)
         )
@@ -104,13 +105,15 @@ def evaluate_main(
     rate_hz: float = 75.0,
     gap_fill: str | None = None,
     seed: int = 0,
+    n_jobs: int = -1,
 ) -> int:
     """Evaluate on ``recordings`` and write ``out``/report.json and plots.
 
     ``protocol``: ``kfold5``, ``participant`` or ``both`` (cross-validation); ignored with ``model``
     (a directory written by :func:`train_main`), whose report's only protocol is ``model``.
     ``sigma_mm``, ``gap_fill`` None: what the recordings' task rules suggest (:func:`resolve_sigma_mm`,
-    :func:`resolve_gap_fill`); with ``model``, the model's own.
+    :func:`resolve_gap_fill`); with ``model``, the model's own. ``n_jobs``: worker processes for
+    loading and for the folds (joblib's convention, -1: one per core).
     """
     out = Path(out)
     try:
@@ -126,6 +129,7 @@ def evaluate_main(
             FeatureParams(PAPER_SIGMA_MM, window_s, rate_hz, PAPER_GAP_FILL),
             seed,
             out,
+            n_jobs,
         )
         report["timing_s"]["total"] = round(time.perf_counter() - t0, 3)
     except (PredictorError, RecordingError, ValueError) as err:
@@ -155,6 +159,7 @@ def _run(
     params: FeatureParams,
     seed: int,
     out: Path,
+    n_jobs: int = -1,
 ) -> dict[str, Any]:
     manifest: dict[str, Any] | None = None
     saved: dict[str, dict[str, Any]] = {}
@@ -163,13 +168,13 @@ def _run(
     else:
         protocols = _protocols(protocol)
     t0 = time.perf_counter()
-    dataset = load_dataset(recordings, params.rate_hz)
+    dataset = load_dataset(recordings, params.rate_hz, n_jobs=n_jobs)
     load_s = time.perf_counter() - t0
     if model is None:
         params = replace(
             params, sigma_mm=resolve_sigma_mm(sigma_mm, dataset), gap_fill=resolve_gap_fill(gap_fill, dataset)
         )
-    config = EvalConfig(params, max_prior_s, MODELS, seed=seed)
+    config = EvalConfig(params, max_prior_s, MODELS, seed=seed, n_jobs=n_jobs)
     report: dict[str, Any] = {
         "dataset": dataset.summary(),
         "features": params.as_kwargs(),

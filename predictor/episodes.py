@@ -6,7 +6,6 @@ from __future__ import annotations
 import bisect
 import logging
 import multiprocessing
-import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -16,6 +15,7 @@ from predictor.candidates import BlockCopyRules, Rules
 from predictor.dataset import DEFAULT_RATE_HZ, Dataset, Episode, TrialSeries, _Streams, load_trial
 from predictor.errors import DatasetError
 from predictor.gaipat_rules import GaipatRules
+from predictor.workers import worker_count
 from runtime.messages import GameEvent, GameState
 from runtime.recording import find_recordings
 
@@ -159,11 +159,13 @@ def _load_one(path: Path, rate_hz: float, rules: Rules | None, include_practice:
     return trial, episodes, (trial_rules.vap_sigma_mm, trial_rules.gap_fill)
 
 
-def _load_all(files: list[Path], rate_hz: float, rules: Rules | None, include_practice: bool) -> list[Loaded]:
-    """Decoding recordings is the slow part of loading: two processes share it on two cores."""
-    if len(files) < PARALLEL_FROM:
+def _load_all(
+    files: list[Path], rate_hz: float, rules: Rules | None, include_practice: bool, n_jobs: int
+) -> list[Loaded]:
+    """Decoding recordings is the slow part of loading: worker processes share it."""
+    workers = min(worker_count(n_jobs), len(files))
+    if len(files) < PARALLEL_FROM or workers == 1:
         return [_load_one(f, rate_hz, rules, include_practice) for f in files]
-    workers = min(2, os.cpu_count() or 1)
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         n = len(files)
         return list(pool.map(_load_one, files, [rate_hz] * n, [rules] * n, [include_practice] * n))
@@ -174,16 +176,18 @@ def load_dataset(
     rate_hz: float = DEFAULT_RATE_HZ,
     rules: Rules | None = None,
     include_practice: bool = False,
+    n_jobs: int = -1,
 ) -> Dataset:
     """Every non-practice trial found under ``paths`` (files or directories), and its episodes.
 
     ``rules``: the candidate rules for every recording; None chooses them per recording
-    (:func:`rules_for`)."""
+    (:func:`rules_for`). ``n_jobs``: worker processes for decoding (joblib's convention, -1: one
+    per core)."""
     trials: list[TrialSeries] = []
     episodes: list[Episode] = []
     hints: set[tuple[float, str]] = set()
     files = find_recordings(paths)
-    for loaded in _load_all(files, rate_hz, rules, include_practice):
+    for loaded in _load_all(files, rate_hz, rules, include_practice, n_jobs):
         if loaded is None:
             continue
         trial, trial_episodes_, hint = loaded

@@ -7,7 +7,6 @@ scored with the window moved back one sample at a time up to ``max_prior_s``.
 from __future__ import annotations
 
 import logging
-import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -21,10 +20,18 @@ from threadpoolctl import threadpool_limits
 from predictor.breakdown import per_setup
 from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.errors import EvaluationError
-from predictor.models import LEARNED, MODELS, FeatureParams, fit_model, make_model, single_openmp
+from predictor.models import (
+    LEARNED,
+    MODELS,
+    FeatureParams,
+    fit_model,
+    make_model,
+    single_openmp,
+)
 from predictor.protocols import Split, splits
 from predictor.rows import RowSet, build_rows
 from predictor.scoring import EpisodeGrid, SweepScorer
+from predictor.workers import worker_count
 
 log = logging.getLogger(__name__)
 
@@ -275,7 +282,7 @@ def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
     parallel = n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= PARALLEL_MIN_ROWS
     if not parallel:
         return [_fold(*job, one_thread=False) for job in jobs]
-    pool = Parallel(n_jobs=min(_cores(n_jobs), len(jobs)), backend="loky", batch_size=1)
+    pool = Parallel(n_jobs=min(worker_count(n_jobs), len(jobs)), backend="loky", batch_size=1)
     return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
 
 
@@ -295,10 +302,6 @@ def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> Sw
                 result.restriction = Restriction.empty(fold.restriction.shifts)
             result.restriction.add(fold.restriction)
     return result
-
-
-def _cores(n_jobs: int) -> int:
-    return max(1, (os.cpu_count() or 1) + 1 + n_jobs if n_jobs < 0 else n_jobs)
 
 
 def action_report(

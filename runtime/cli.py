@@ -92,6 +92,9 @@ def add_feature_arguments(parser: argparse.ArgumentParser) -> None:
         "--gap-fill", choices=["zero", "hold", "interpolate"], help="tracking gaps (default: the task's)"
     )
     parser.add_argument("--window-s", type=float, default=4.0, help="attention window (s; the paper's: 4)")
+    parser.add_argument(
+        "--jobs", type=int, default=-1, help="worker processes (default -1: one per core; -2: all but one)"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -174,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
             sigma_mm="sigma_mm",
             gap_fill="gap_fill",
             window_s="window_s",
+            n_jobs="jobs",
         )
     )
 
@@ -201,6 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
             sigma_mm="sigma_mm",
             gap_fill="gap_fill",
             window_s="window_s",
+            n_jobs="jobs",
             max_prior_s="max_prior_s",
             compare_gaps="compare_gaps",
         )

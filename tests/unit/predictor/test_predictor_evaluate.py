@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from predictor.errors import EvaluationError
 from predictor.evaluate import EvalConfig, evaluate
 from predictor.models import FeatureParams
 from predictor.protocols import splits
+from predictor.workers import worker_count
 from runtime.cli import main as cli_main
 
 MODELS = {"svm", "nearest", "dwell", "boost"}
@@ -104,3 +106,25 @@ def test_feature_options_from_the_command_line(study: Path, tmp_path: Path) -> N
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["features"] == {"sigma_mm": 45.0, "window_s": 2.0, "rate_hz": 75.0, "gap_fill": "zero"}
     assert "gap_fill_comparison" not in report and list(report["protocols"]) == ["kfold5"]
+
+
+def test_jobs_change_the_speed_not_the_numbers(study: Path, tmp_path: Path) -> None:
+    """One process for loading and folds, or the default (one per core): the same report."""
+    base = ["evaluate", str(study), "--protocol", "both", "--max-prior-s", "0.1", "--no-gap-comparison"]
+    assert cli_main([*base, "--out", str(tmp_path / "one"), "--jobs", "1"]) == 0
+    assert cli_main([*base, "--out", str(tmp_path / "all")]) == 0
+    one, every = (json.loads((tmp_path / d / "report.json").read_text()) for d in ("one", "all"))
+    for by_action in (one["protocols"], every["protocols"]):
+        for block in by_action.values():
+            for b in block.values():
+                b.pop("timing_s")
+    assert one["protocols"] == every["protocols"] and one["dataset"] == every["dataset"]
+    assert cli_main([*base, "--out", str(tmp_path / "none"), "--jobs", "0"]) == 2
+
+
+def test_worker_count_follows_joblib() -> None:
+    cores = os.cpu_count() or 1
+    assert worker_count(3) == 3 and worker_count(-1) == cores and worker_count(-2) == max(1, cores - 1)
+    assert worker_count(-100) == 1
+    with pytest.raises(EvaluationError, match="jobs 0"):
+        worker_count(0)
