@@ -37,7 +37,10 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
         "--set",
         f"roles.predictor.model={model}",
         "--set",
-        "session.time_scale=4",
+        # 2x real time: the gaze comes at 150 Hz. At 4x (300 Hz) a predictor sharing the 2 cores
+        # with a CPU-bound job fell to 82 % of the samples predicted (it predicts the newest of a
+        # backlog); the count below checks it keeps up, not how fast a loaded machine is.
+        "session.time_scale=2",
         "--set",
         "session.duration_s=60",
     )
