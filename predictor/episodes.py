@@ -11,8 +11,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from predictor.candidates import BlockCopyRules, Rules
-from predictor.dataset import DEFAULT_RATE_HZ, Dataset, Episode, TrialSeries, _Streams, load_trial
+from predictor.candidates import BlockCopyRules, PickContext, PlaceContext, Rules
+from predictor.dataset import DEFAULT_RATE_HZ, Action, Dataset, Episode, TrialSeries, _Streams, load_trial
 from predictor.errors import DatasetError
 from predictor.gaipat_rules import GaipatRules
 from predictor.workers import worker_count
@@ -72,30 +72,7 @@ def _pick(
     trial: TrialSeries, index: int, cursor: _Cursor, ev: GameEvent, state: GameState, rules: Rules
 ) -> Episode | None:
     ctx = rules.pick(state)
-    if ev.object_id not in ctx.candidates:
-        log.warning(
-            "%s: pick of %r at %d ns is not a pick candidate %s; episode skipped",
-            trial.info.path,
-            ev.object_id,
-            ev.t_ns,
-            ctx.candidates,
-        )
-        return None
-    start, end = _window(trial, cursor.start_ns, ev.t_ns)
-    if end < 0:
-        return None
-    return Episode(
-        action="pick",
-        trial=index,
-        start_index=start,
-        action_index=end,
-        duration_ns=ev.t_ns - cursor.start_ns,
-        candidates=ctx.candidates,
-        label=ctx.candidates.index(ev.object_id),
-        context=ctx,
-        low_chance=rules.pick_is_low_chance(ctx),
-        after_mismatch=cursor.after_mismatch,
-    )
+    return _episode("pick", trial, index, cursor, ev, ctx, rules.pick_is_low_chance(ctx))
 
 
 def _place(
@@ -108,21 +85,41 @@ def _place(
         log.warning("%s: place at %d ns without a held piece; episode skipped", trial.info.path, ev.t_ns)
         return None
     ctx = rules.place(state, held_type)
+    if ev.object_id not in ctx.candidates and not any(
+        o.id == ev.object_id and o.kind == "cell" for o in state.objects
+    ):
+        raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
+    # A task may leave cells out (GAIPAT: complete ones, those above an open one): skipped below.
+    return _episode("place", trial, index, cursor, ev, ctx, rules.place_is_low_chance(ctx))
+
+
+def _episode(
+    action: Action,
+    trial: TrialSeries,
+    index: int,
+    cursor: _Cursor,
+    ev: GameEvent,
+    ctx: PickContext | PlaceContext,
+    low_chance: bool,
+) -> Episode | None:
+    """The episode from ``cursor`` to the action ``ev``; None (warned) when the chosen object is not
+    a candidate, or the action comes before the trial's first gaze sample."""
     if ev.object_id not in ctx.candidates:
-        if not any(o.id == ev.object_id and o.kind == "cell" for o in state.objects):
-            raise DatasetError(f"{trial.info.path}: place on {ev.object_id!r} at {ev.t_ns} ns, not a cell")
-        # A task may leave cells out (GAIPAT: complete ones, those above an open one).
         log.warning(
-            "%s: place on %r at %d ns is not a place candidate %s; episode skipped",
+            "%s: %s of %r at %d ns is not a %s candidate %s; episode skipped",
             trial.info.path,
+            action,
             ev.object_id,
             ev.t_ns,
+            action,
             ctx.candidates,
         )
         return None
     start, end = _window(trial, cursor.start_ns, ev.t_ns)
+    if end < 0:
+        return None
     return Episode(
-        action="place",
+        action=action,
         trial=index,
         start_index=start,
         action_index=end,
@@ -130,7 +127,8 @@ def _place(
         candidates=ctx.candidates,
         label=ctx.candidates.index(ev.object_id),
         context=ctx,
-        low_chance=rules.place_is_low_chance(ctx),
+        low_chance=low_chance,
+        after_mismatch=cursor.after_mismatch,
     )
 
 

@@ -59,9 +59,12 @@ def _state(t_ns: int, complete: set[int], held: int | None) -> GameState:
     )
 
 
-def write_handmade(path: Path, participant: str = "P1", practice: bool = False) -> None:
+def write_handmade(
+    path: Path, participant: str = "P1", practice: bool = False, gaze_from_ms: float = 0.0
+) -> None:
     """Gaze at stock/2 then pick it (1 s); look at cell/4 and place (2 s); pick stock/0, mismatch on
-    cell/2, re-pick stock/0 and place on cell/0. A tracking gap at 0.5 s."""
+    cell/2, re-pick stock/0 and place on cell/0. A tracking gap at 0.5 s. ``gaze_from_ms``: the eye
+    tracker's first sample (the game's events and states start at 0 all the same)."""
     keys = SessionKeys("s1")
     events = [
         (0, "trial_start", None, None),
@@ -90,7 +93,7 @@ def write_handmade(path: Path, participant: str = "P1", practice: bool = False) 
     }
     with RecordingWriter(path, meta) as w:
         msgs: list[tuple[int, str, object]] = []
-        for seq, t_ms in enumerate(np.arange(0, 7200, 1000 / 75)):
+        for seq, t_ms in enumerate(np.arange(gaze_from_ms, 7200, 1000 / 75)):
             t = int(t_ms * MS)
             target = [xy for start, xy in looks if start <= t_ms][-1]
             gap = 500 <= t_ms < 600
@@ -162,6 +165,17 @@ def test_segmentation_labels_and_context(tmp_path: Path) -> None:
     assert trial.distances_mm[first.action_index - 1, trial.columns["stock/2"]] == pytest.approx(
         0.0, abs=1e-3
     )
+
+
+def test_actions_before_the_first_gaze_sample_are_no_episodes(tmp_path: Path) -> None:
+    """Gaze from 3.5 s: the first pick (1 s) and place (3 s) have no gaze at all and are skipped;
+    the later ones are episodes as before."""
+    write_handmade(tmp_path / "a.mcap", gaze_from_ms=3500.0)
+    ds = load_dataset([tmp_path])
+    picks, places = ds.of("pick"), ds.of("place")
+    assert [p.candidates[p.label] for p in picks] == ["stock/0", "stock/0"]
+    assert [p.candidates[p.label] for p in places] == ["cell/0"]
+    assert all(e.action_index >= 0 for e in ds.episodes)
 
 
 def test_rows_reach_before_the_trial_as_gaps(tmp_path: Path) -> None:
