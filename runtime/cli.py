@@ -42,11 +42,13 @@ def cmd_config_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def lazy(module: str, function: str, **arg_names: str) -> Callable[[argparse.Namespace], int]:
+def lazy(module: str, function: str, *names: str, **renamed: str) -> Callable[[argparse.Namespace], int]:
     """A subcommand whose implementation is imported only when it runs (keeps start-up fast).
 
-    ``arg_names`` maps the function's keyword arguments to the parsed arguments' names.
+    ``names``: the function's keyword arguments that have the parsed arguments' names; ``renamed``
+    maps the others (keyword argument = parsed argument's name).
     """
+    arg_names = {**{n: n for n in names}, **renamed}
 
     def call(args: argparse.Namespace) -> int:
         implementation = getattr(importlib.import_module(module), function)
@@ -84,7 +86,9 @@ def cmd_recover(args: argparse.Namespace) -> int:
     return status
 
 
-def add_feature_arguments(parser: argparse.ArgumentParser) -> None:
+def add_feature_arguments(parser: argparse.ArgumentParser) -> dict[str, str]:
+    """The feature and worker options of ``train`` and ``evaluate``; returns their :func:`lazy`
+    mapping (keyword argument = parsed argument's name)."""
     parser.add_argument(
         "--sigma-mm", type=float, help="VAP sigma (default: the task's: 60 mm block copy, 32 mm GAIPAT)"
     )
@@ -95,6 +99,7 @@ def add_feature_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--jobs", type=int, default=-1, help="worker processes (default -1: one per core; -2: all but one)"
     )
+    return {"sigma_mm": "sigma_mm", "gap_fill": "gap_fill", "window_s": "window_s", "n_jobs": "jobs"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -138,13 +143,13 @@ def build_parser() -> argparse.ArgumentParser:
         func=lazy(
             "runtime.simulate",
             "simulate_main",
-            participants="participants",
-            trials="trials",
-            seed="seed",
-            out="out",
-            config="config",
-            practice="practice",
-            workers="workers",
+            "participants",
+            "trials",
+            "seed",
+            "out",
+            "config",
+            "practice",
+            "workers",
         )
     )
 
@@ -154,39 +159,21 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("--plots", type=Path)
     stats.add_argument("--include-practice", action="store_true")
     stats.set_defaults(
-        func=lazy(
-            "predictor.stats",
-            "stats_main",
-            recordings="recordings",
-            json_out="json_out",
-            plots="plots",
-            include_practice="include_practice",
-        )
+        func=lazy("predictor.stats", "stats_main", "recordings", "json_out", "plots", "include_practice")
     )
 
     train = sub.add_parser("train", help="train the intent models on recordings")
     train.add_argument("recordings", type=Path, nargs="+")
     train.add_argument("--out", type=Path, required=True, help="model directory")
-    add_feature_arguments(train)
-    train.set_defaults(
-        func=lazy(
-            "predictor.cli",
-            "train_main",
-            recordings="recordings",
-            out="out",
-            sigma_mm="sigma_mm",
-            gap_fill="gap_fill",
-            window_s="window_s",
-            n_jobs="jobs",
-        )
-    )
+    train_features = add_feature_arguments(train)
+    train.set_defaults(func=lazy("predictor.cli", "train_main", "recordings", "out", **train_features))
 
     evaluate = sub.add_parser("evaluate", help="evaluate the intent models on recordings")
     evaluate.add_argument("recordings", type=Path, nargs="+")
     evaluate.add_argument("--out", type=Path, required=True)
     evaluate.add_argument("--protocol", choices=["kfold5", "participant", "both"], default="both")
     evaluate.add_argument("--model", type=Path, help="score this saved model (no cross-validation)")
-    add_feature_arguments(evaluate)
+    evaluate_features = add_feature_arguments(evaluate)
     evaluate.add_argument("--max-prior-s", type=float, default=4.0, help="t_prior sweep up to (s)")
     evaluate.add_argument(
         "--no-gap-comparison",
@@ -198,16 +185,13 @@ def build_parser() -> argparse.ArgumentParser:
         func=lazy(
             "predictor.cli",
             "evaluate_main",
-            recordings="recordings",
-            out="out",
-            protocol="protocol",
-            model="model",
-            sigma_mm="sigma_mm",
-            gap_fill="gap_fill",
-            window_s="window_s",
-            n_jobs="jobs",
-            max_prior_s="max_prior_s",
-            compare_gaps="compare_gaps",
+            "recordings",
+            "out",
+            "protocol",
+            "model",
+            "max_prior_s",
+            "compare_gaps",
+            **evaluate_features,
         )
     )
 
@@ -218,13 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     gaipat.add_argument("--out", type=Path, required=True)
     gaipat.add_argument("--participants", nargs="+")
     gaipat.set_defaults(
-        func=lazy(
-            "devices.gaipat",
-            "import_gaipat_main",
-            dataset="dataset_dir",
-            out="out",
-            participants="participants",
-        )
+        func=lazy("devices.gaipat", "import_gaipat_main", "out", "participants", dataset="dataset_dir")
     )
 
     replay = sub.add_parser("replay", help="republish a recorded trial onto zenoh")
@@ -234,15 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--session-id", help="the replay session's id (default: generated)")
     replay.add_argument("--connect", nargs="+", help="more zenoh endpoints to connect to")
     replay.set_defaults(
-        func=lazy(
-            "devices.replay",
-            "replay_main",
-            file="file",
-            speed="speed",
-            session_id="session_id",
-            connect="connect",
-            out_dir="out",
-        )
+        func=lazy("devices.replay", "replay_main", "file", "speed", "session_id", "connect", out_dir="out")
     )
 
     calibrate = sub.add_parser("calibrate", help="tip and screen calibration from a recording")
@@ -250,27 +220,20 @@ def build_parser() -> argparse.ArgumentParser:
     tip = calibrate_sub.add_parser("tip", help="pivot calibration: the tip offset in the body frame")
     tip.add_argument("recording", type=Path)
     tip.add_argument("--out", type=Path, required=True, help="YAML fragment to write")
-    tip.set_defaults(func=lazy("devices.calibration", "calibrate_tip_main", recording="recording", out="out"))
+    tip.set_defaults(func=lazy("devices.calibration", "calibrate_tip_main", "recording", "out"))
     screen = calibrate_sub.add_parser("screen", help="the screen plane from the tip touching its corners")
     screen.add_argument("recording", type=Path)
     screen.add_argument("--out", type=Path, required=True, help="YAML fragment to write")
     screen.add_argument("--tip", type=float, nargs=3, metavar=("X", "Y", "Z"), help="tip offset (m)")
     screen.add_argument("--corners", type=int, choices=[3, 4], default=4)
     screen.set_defaults(
-        func=lazy(
-            "devices.calibration",
-            "calibrate_screen_main",
-            recording="recording",
-            out="out",
-            tip_m="tip",
-            corners="corners",
-        )
+        func=lazy("devices.calibration", "calibrate_screen_main", "recording", "out", "corners", tip_m="tip")
     )
 
     report = sub.add_parser("report", help="a session report of the live predictions in a recording")
     report.add_argument("recording", type=Path)
     report.add_argument("--out", type=Path, required=True)
-    report.set_defaults(func=lazy("predictor.report", "report_main", recording="recording", out="out"))
+    report.set_defaults(func=lazy("predictor.report", "report_main", "recording", "out"))
     return parser
 
 
