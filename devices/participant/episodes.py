@@ -111,11 +111,10 @@ class EpisodePlanner:
     def _pick_one(self, objects: list[GameObject]) -> GameObject:
         return objects[int(self.rng.integers(len(objects)))]
 
-    def _reach(
-        self, tip_from: Vec3, goal: Vec3, obj: GameObject, free_ns: int, act_ns: int
-    ) -> tuple[int, int, int]:
-        """(start, end, action time) of a reach that ends shortly before ``act_ns`` (which moves
-        later only if the hand cannot make it in time)."""
+    def _reach(self, tip_from: Vec3, obj: GameObject, free_ns: int, act_ns: int) -> tuple[TipSegment, int]:
+        """The tip's reach to ``obj``, ending shortly before ``act_ns``, and the action time (later
+        than ``act_ns`` only if the hand cannot make it in time)."""
+        goal = self._tip_goal(obj)
         mt = self._reach_ns(tip_from, goal, obj.size_mm)
         lead = round(float(self.rng.uniform(self.p.arrive_lead_min_s, self.p.arrive_lead_max_s)) * S)
         start = max(free_ns, act_ns - lead - mt)
@@ -123,7 +122,10 @@ class EpisodePlanner:
         if start + mt + min_lead > act_ns:
             mt = max(round(self.p.reach_min_s * S), act_ns - min_lead - start)
             act_ns = max(act_ns, start + mt + min_lead)
-        return start, start + mt, act_ns
+        segment = TipSegment(
+            t_ns=0, start_ns=start, end_ns=start + mt, from_mm=tip_from, to_mm=goal, target_id=obj.id
+        )
+        return segment, act_ns
 
     # --- pick ----------------------------------------------------------------------------------
 
@@ -159,23 +161,15 @@ class EpisodePlanner:
         else:
             duration_s = _lognormal_episode(self.rng, self.p.pick_mean_s, self.p.pick_sd_s, self.p.pick_min_s)
         act_ns = episode_start_ns + round(duration_s * S)
-        goal = self._tip_goal(target)
-        free_ns = max(hand_free_ns, tip_from[0])
-        reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, target, free_ns, act_ns)
-        tip = TipSegment(
-            t_ns=0,
-            start_ns=reach_start,
-            end_ns=reach_end,
-            from_mm=tip_from[1],
-            to_mm=goal,
-            target_id=target.id,
-        )
+        tip, act_ns = self._reach(tip_from[1], target, max(hand_free_ns, tip_from[0]), act_ns)
         no_look = bool(self.rng.random() < self.p.p_no_look)
         segments, gaze_end = self._pick_gaze(open_cells, pieces, target, dest, gaze_from, act_ns, no_look)
         commands: list[tuple[Command, Gate]] = [(s, "") for s in segments]
         commands.append((tip, ""))
         commands.append((HandleCommand(t_ns=0, at_ns=act_ns, kind="trigger_down"), "pick"))
-        return Plan("pick", target, act_ns, commands, gaze_end, (reach_end, goal), dest=dest, no_look=no_look)
+        return Plan(
+            "pick", target, act_ns, commands, gaze_end, (tip.end_ns, tip.to_mm), dest=dest, no_look=no_look
+        )
 
     def _pick_gaze(
         self,
@@ -260,22 +254,9 @@ class EpisodePlanner:
             t += round(float(self.rng.uniform(p.rotate_interval_min_s, p.rotate_interval_max_s)) * S)
         if presses:
             act_ns = max(act_ns, t)
-        goal = self._tip_goal(dest)
         free_ns = max(held_ns + round(p.hand_reaction_s * S), tip_from[0])
-        reach_start, reach_end, act_ns = self._reach(tip_from[1], goal, dest, free_ns, act_ns)
-        commands.append(
-            (
-                TipSegment(
-                    t_ns=0,
-                    start_ns=reach_start,
-                    end_ns=reach_end,
-                    from_mm=tip_from[1],
-                    to_mm=goal,
-                    target_id=dest.id,
-                ),
-                "held",
-            )
-        )
+        tip, act_ns = self._reach(tip_from[1], dest, free_ns, act_ns)
+        commands.append((tip, "held"))
         no_look = bool(self.rng.random() < p.p_no_look)
         segments, gaze_end = self._place_gaze(scene, open_cells, matching, dest, gaze_from, act_ns, no_look)
         commands = [(s, "") for s in segments] + commands
@@ -286,7 +267,7 @@ class EpisodePlanner:
             act_ns,
             commands,
             gaze_end,
-            (reach_end, goal),
+            (tip.end_ns, tip.to_mm),
             dest=dest,
             expected_orientation=(held_orientation + presses) % 4,
             intend_wrong=wrong,
