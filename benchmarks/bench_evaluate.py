@@ -1,5 +1,9 @@
 """Time the whole evaluation of a 16 x 3 study, and the fast sweep against a naive per-window loop.
 
+Also prints where the time goes: reading a recording (our file-order reader against the mcap
+library's, the predictor's three channels) and one kfold5 place fold on one core (each model's
+fit and its scoring over the whole sweep, and the SVM's matrix-product rate).
+
     .venv/bin/python benchmarks/bench_evaluate.py [RECORDINGS_DIR] [--out DIR]
 
 Without RECORDINGS_DIR a synthetic study (tests/unit/predictor/predictor_synthetic.py) is written to
@@ -52,6 +56,90 @@ def naive_vs_fast(recordings: Path, n_episodes: int = 15) -> tuple[float, float]
     return naive, fast
 
 
+def reading(recordings: Path) -> tuple[float, float]:
+    """Median seconds per recording to read and decode the gaze, state and event channels: our
+    file-order reader, and the mcap library's own file-order iteration."""
+    from mcap.reader import make_reader
+
+    from predictor.dataset import _stream_topics
+    from runtime.messages import MESSAGE_TYPES, SCHEMA_PREFIX, decode
+    from runtime.recording import find_recordings, read_messages
+
+    ours, library = [], []
+    for path in find_recordings([recordings]):
+        topics = _stream_topics(path)
+        t0 = time.perf_counter()
+        n_ours = sum(1 for _ in read_messages(path, topics, log_time_order=False))
+        t1 = time.perf_counter()
+        with path.open("rb") as f:
+            n_lib = 0
+            for schema, _, m in make_reader(f).iter_messages(topics=topics, log_time_order=False):
+                assert schema is not None
+                decode(m.data, MESSAGE_TYPES[schema.name[len(SCHEMA_PREFIX) :]])
+                n_lib += 1
+        t2 = time.perf_counter()
+        assert n_ours == n_lib, (path, n_ours, n_lib)
+        ours.append(t1 - t0)
+        library.append(t2 - t1)
+    return float(np.median(ours)), float(np.median(library))
+
+
+def fold_breakdown(recordings: Path) -> None:
+    """The first kfold5 place fold on one core (as in a worker): fit and sweep time per model."""
+    from threadpoolctl import threadpool_limits
+
+    from predictor.cli import resolve_gap_fill, resolve_sigma_mm
+    from predictor.episodes import load_dataset
+    from predictor.evaluate import BATCH_FLOATS, EvalConfig, plan
+    from predictor.fast import CHUNK_ROWS, FastCalibratedSVC
+    from predictor.models import MODELS, FeatureParams, fit_model, single_openmp
+    from predictor.rows import build_rows
+    from predictor.scoring import SweepScorer
+
+    ds = load_dataset([recordings])
+    params = FeatureParams(sigma_mm=resolve_sigma_mm(None, ds), gap_fill=resolve_gap_fill(None, ds))
+    config = EvalConfig(params)
+    rows = build_rows(ds, "place", params.window, config.max_shift)
+    train_eps, test_eps = plan(ds, rows, "kfold5", config).folds[0]
+    train, test = rows.rows_of(train_eps), rows.rows_of(test_eps)
+    n_shifts = config.max_shift + 1
+    width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
+    batch = max(1, BATCH_FLOATS // (len(test) * width))
+    with threadpool_limits(limits=1), single_openmp():
+        models, fit_s = {}, {}
+        X, y, groups = rows.X(0, train), rows.y[train], rows.episode[train]
+        for name in MODELS:
+            t0 = time.perf_counter()
+            models[name] = fit_model(name, "place", params, X, y, groups, config.seed)
+            fit_s[name] = time.perf_counter() - t0
+        scorer = SweepScorer(rows, test, models)
+        print(
+            f"one kfold5 place fold, one core: {len(train)} training rows, "
+            f"{len(test)} test rows x {n_shifts} shifts"
+        )
+        for name in MODELS:
+            t0 = time.perf_counter()
+            for first in range(0, n_shifts, batch):
+                scorer.scores(range(first, min(first + batch, n_shifts)), names=(name,))
+            score_s = time.perf_counter() - t0
+            print(f"  {name:8s} fit {fit_s[name]:5.2f} s  sweep {score_s:5.2f} s (with its features)")
+        svm = FastCalibratedSVC.from_fitted(models["svm"][-1])
+        sweep = next(v for v in scorer.sweeps.values() if v is not None)
+        feats = np.vstack([sweep.at(shift) for shift in range(40)])  # 40 shifts of the test rows
+        chunk = svm.augment(feats[:CHUNK_ROWS])  # the fast path's unit of work
+        pair = svm.pairs[0]
+        times = []
+        for _ in range(7):
+            t0 = time.perf_counter()
+            k = chunk @ pair.support_aug
+            times.append(time.perf_counter() - t0)
+        flops = 2 * k.shape[0] * chunk.shape[1] * k.shape[1]
+        print(
+            f"  svm kernel product {k.shape[0]} x {chunk.shape[1]} x {k.shape[1]}: "
+            f"{flops / float(np.median(times)) / 1e9:.0f} GFLOP/s (float32, median of 7)"
+        )
+
+
 def main(recordings: Path | None, out: Path) -> int:
     from predictor.cli import evaluate_main
 
@@ -72,6 +160,12 @@ def main(recordings: Path | None, out: Path) -> int:
             f"place SVM per (episode, shift): naive {naive * 1e3:.2f} ms, fast {fast * 1e3:.3f} ms, "
             f"speed-up {naive / fast:.0f}x"
         )
+        ours, library = reading(root)
+        print(
+            f"read one recording (gaze, state, events; median): ours {ours:.3f} s, mcap library "
+            f"{library:.3f} s ({library / ours:.1f}x)"
+        )
+        fold_breakdown(root)
     return status
 
 

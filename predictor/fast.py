@@ -41,6 +41,21 @@ class _Pair:
     calibrator: Any
 
 
+def _pair(svc: Any, calibrator: Any, dtype: type) -> _Pair:
+    if not isinstance(svc, SVC) or svc.kernel != "rbf" or list(svc.classes_) != [0, 1]:
+        raise TypeError(f"expected a binary RBF SVC, got {svc!r}")
+    sv = np.asarray(svc.support_vectors_, dtype=np.float64)
+    g = float(svc._gamma)
+    aug = np.hstack([2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)])
+    aug[np.abs(aug) < FLUSH_BELOW] = 0.0
+    return _Pair(
+        np.ascontiguousarray(aug.T, dtype=dtype),
+        svc.dual_coef_[0].astype(dtype),
+        float(svc.intercept_[0]),
+        calibrator,
+    )
+
+
 @dataclass(frozen=True)
 class FastCalibratedSVC:
     """P(chosen) of a fitted calibrated binary RBF SVC; ``dtype`` of the matrix product."""
@@ -52,26 +67,8 @@ class FastCalibratedSVC:
     def from_fitted(cls, model: CalibratedClassifierCV, dtype: type = np.float32) -> FastCalibratedSVC:
         if list(model.classes_) != [0, 1]:
             raise TypeError(f"expected classes [0, 1], got {list(model.classes_)}")
-        pairs = []
-        for cc in model.calibrated_classifiers_:
-            svc = cc.estimator
-            if not isinstance(svc, SVC) or svc.kernel != "rbf" or list(svc.classes_) != [0, 1]:
-                raise TypeError(f"expected a binary RBF SVC inside the calibrator, got {svc!r}")
-            sv = np.asarray(svc.support_vectors_, dtype=np.float64)
-            g = float(svc._gamma)
-            aug = np.hstack(
-                [2 * g * sv, -g * np.einsum("ij,ij->i", sv, sv)[:, None], np.full((len(sv), 1), -g)]
-            )
-            aug[np.abs(aug) < FLUSH_BELOW] = 0.0
-            pairs.append(
-                _Pair(
-                    np.ascontiguousarray(aug.T, dtype=dtype),
-                    svc.dual_coef_[0].astype(dtype),
-                    float(svc.intercept_[0]),
-                    cc.calibrators[0],
-                )
-            )
-        return cls(tuple(pairs), dtype)
+        pairs = tuple(_pair(cc.estimator, cc.calibrators[0], dtype) for cc in model.calibrated_classifiers_)
+        return cls(pairs, dtype)
 
     def augment(self, X: FloatArray) -> FloatArray:
         X = np.asarray(X)
@@ -88,6 +85,14 @@ class FastCalibratedSVC:
         np.exp(k, out=k)
         return (k @ pair.dual).astype(np.float64) + pair.intercept
 
+    def decisions(self, X: FloatArray) -> FloatArray:
+        """The first pair's SVC decision value of each row of ``X``."""
+        out = np.empty(len(X))
+        for start in range(0, len(X), CHUNK_ROWS):
+            chunk = self.augment(X[start : start + CHUNK_ROWS])
+            out[start : start + len(chunk)] = self.decision(self.pairs[0], chunk)
+        return out
+
     def proba(self, X: FloatArray) -> FloatArray:
         """P(chosen = 1) of each row of (already transformed) ``X``."""
         out = np.zeros(len(X))
@@ -96,6 +101,12 @@ class FastCalibratedSVC:
             for pair in self.pairs:
                 out[start : start + len(chunk)] += pair.calibrator.predict(self.decision(pair, chunk))
         return out / len(self.pairs)
+
+
+def svc_decision(svc: SVC, X: FloatArray) -> FloatArray:
+    """A fitted binary RBF SVC's ``decision_function`` as float64 matrix products: libsvm's values
+    to ~1e-12 (``tests/unit/predictor/test_predictor_fast.py``), without its per-row loop."""
+    return FastCalibratedSVC((_pair(svc, None, np.float64),), np.float64).decisions(X)
 
 
 @dataclass(frozen=True)

@@ -136,6 +136,19 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
     raise EvaluationError(f"unknown model {name!r}, expected one of {list(MODELS)}")
 
 
+class CalibrationSVC(SVC):
+    """The SVC of cross-validated evaluation (:func:`fit_model`): ``CalibratedClassifierCV`` fits the
+    sigmoid on its decision values for the held-out calibration rows, and those come from float64
+    matrix products (:func:`predictor.fast.svc_decision`, libsvm's values to ~1e-12) instead of
+    libsvm's per-row loop, a quarter of the fit's time. Never saved: ``blockcopy train`` fits a
+    plain :class:`~sklearn.svm.SVC` (:func:`make_model`)."""
+
+    def decision_function(self, X: Any) -> FloatArray:
+        from predictor.fast import svc_decision
+
+        return svc_decision(self, np.asarray(X, dtype=np.float64))
+
+
 #: Share of a training set's episodes held out to fit the SVM's sigmoid (see :func:`fit_model`).
 CALIBRATION_SHARE = 0.2
 
@@ -164,10 +177,13 @@ def fit_model(
     """A model fitted for cross-validated evaluation. The SVM's Platt sigmoid is fitted on one
     held-out split (:func:`calibration_split`) instead of :func:`make_model`'s inner 3-fold CV: one
     SVC fit (on ~80 % of the training episodes) instead of four; the same sigmoid, on held-out
-    decision values as libsvm's Platt scaling."""
+    decision values as libsvm's Platt scaling, computed by :class:`CalibrationSVC`."""
     model = make_model(name, action, params, random_state)
     if name == "svm":
-        model.set_params(svm__cv=[calibration_split(y, groups, random_state)], svm__ensemble=True)
+        svc = CalibrationSVC(**model.get_params()["svm__estimator"].get_params())
+        model.set_params(
+            svm__cv=[calibration_split(y, groups, random_state)], svm__ensemble=True, svm__estimator=svc
+        )
     return model.fit(X, y)
 
 

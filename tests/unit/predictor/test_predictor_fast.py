@@ -9,8 +9,8 @@ import pytest
 
 from predictor.candidates import BlockCopyRules
 from predictor.episodes import load_dataset
-from predictor.fast import FastPipeline
-from predictor.models import FeatureParams, make_model
+from predictor.fast import FastPipeline, svc_decision
+from predictor.models import CalibrationSVC, FeatureParams, calibration_split, fit_model, make_model
 from predictor.online import OnlineScorer
 from predictor.rows import build_rows
 from predictor.scoring import EpisodeGrid
@@ -63,3 +63,22 @@ def test_episode_argmax_breaks_ties_without_bias() -> None:
     tied = grid.correct(np.zeros(1600)).mean()
     assert 0.15 < tied < 0.35  # a tie is a random choice, not always the first candidate
     assert grid.correct(np.where(y == 1, -np.inf, 0.0)).mean() < 0.01
+
+
+@pytest.mark.parametrize("action", ["pick", "place"])
+def test_calibration_decisions_are_libsvm_s(fitted, action: str) -> None:  # type: ignore[no-untyped-def]
+    """The evaluation's SVM fits its sigmoid on matrix-product decision values: they are libsvm's,
+    and the fitted model's probabilities are those of the plain SVC's fit."""
+    _, models = fitted
+    rows, pipe = models[action]
+    X = pipe[:-1].transform(np.vstack([rows.X(s)[:300] for s in (0, 30)]))
+    svc = pipe[-1].calibrated_classifiers_[0].estimator
+    np.testing.assert_allclose(svc_decision(svc, X), svc.decision_function(X), rtol=0, atol=1e-9)
+    groups = rows.episode
+    ours = fit_model("svm", action, FeatureParams(), rows.X(0), rows.y, groups)
+    assert isinstance(ours[-1].calibrated_classifiers_[0].estimator, CalibrationSVC)
+    plain = make_model("svm", action, FeatureParams())
+    plain.set_params(svm__cv=[calibration_split(rows.y, groups)], svm__ensemble=True)
+    plain.fit(rows.X(0), rows.y)
+    Xr = rows.X(7)
+    np.testing.assert_allclose(ours.predict_proba(Xr), plain.predict_proba(Xr), rtol=0, atol=1e-9)
