@@ -1,30 +1,28 @@
 """Intent prediction on real people: six GAIPAT participants imported, then evaluated with
 participants held out, as a user runs it (``blockcopy import gaipat`` then ``blockcopy evaluate``).
 
-The data are read from ``/work/shared/data/gaipat`` at test time and never committed; the test is
-skipped when they are absent.
+The data are read at test time from ``$BLOCKCOPY_GAIPAT_DIR``, else ``../shared/data/gaipat`` beside
+the repository, and never committed; the test is skipped when they are absent
+(see tests/support/testdata.py).
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
+from testdata import GAIPAT_DIR, requires_gaipat
 
 from devices.gaipat import import_gaipat_main
 from predictor.cli import evaluate_main
 from predictor.gaipat_rules import GAIPAT_SIGMA_MM
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "gaipat"
+DATA = GAIPAT_DIR
 #: Three remote and three head-mounted participants, sitting and standing.
 PARTICIPANTS = ["6581999", "19379603", "30587763", "6184491", "21053630", "245213"]
 MAX_PRIOR_S = 0.2
 
-pytestmark = pytest.mark.skipif(
-    not (DATA / "setup").is_dir() or not (DATA / "participants").is_dir(),
-    reason=f"the GAIPAT data are not at {DATA} (expected setup/ and participants/ there)",
-)
+pytestmark = requires_gaipat
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,9 @@
 """Importing GAIPAT: a small copy in the dataset's exact layout with faults put in, two real
 participants, and every participant of the shared subset.
 
-The data are read from ``/work/shared/data/gaipat`` (beside the repository) at test time and never
-committed; the tests are skipped when it is absent.
+The data are read at test time from ``$BLOCKCOPY_GAIPAT_DIR``, else ``../shared/data/gaipat`` beside
+the repository, and never committed; the tests are skipped when they are absent
+(see tests/support/testdata.py).
 """
 
 from __future__ import annotations
@@ -15,20 +16,18 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from testdata import GAIPAT_DIR, requires_gaipat
 
 from devices.gaipat import import_gaipat, import_gaipat_main
 from devices.gaipat.importer import SUMMARY_FILE
 from runtime.messages import GameEvent, ScreenGaze
 from runtime.recording import read_messages, read_metadata
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "gaipat"
+DATA = GAIPAT_DIR
 REMOTE, HEAD_MOUNTED = "6581999", "21053630"
 GAZE_ROWS = 400
 
-pytestmark = pytest.mark.skipif(
-    not (DATA / "setup").is_dir() or not (DATA / "participants").is_dir(),
-    reason=f"the GAIPAT data are not at {DATA} (expected setup/ and participants/ there)",
-)
+pytestmark = requires_gaipat
 
 
 def copy_head(src: Path, dst: Path, rows: int | None = None) -> None:

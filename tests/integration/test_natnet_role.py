@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from testdata import NATNET_FIXTURES
 
 from devices.natnet.frame import FrameOfData
 from devices.natnet.frame_parts import RigidBody
@@ -26,7 +27,6 @@ from runtime.messages import GameEvent, RigidBodyPose
 from runtime.recording import read_messages
 
 REPO = Path(__file__).resolve().parents[1].parent
-FIXTURES = REPO / ".." / "shared" / "fixtures" / "natnet"
 CLOCK_HZ = 3_312_787  # the fixture server's high-resolution clock
 BODY_ID, BODY_NAME = 2, "RaceQuad"  # the fixture model definitions' rigid body
 pytestmark = pytest.mark.slow
@@ -71,7 +71,7 @@ class FakeMotive:
             message_id = peek_message_id(data)
             self.requests.append(message_id)
             if message_id in answers:
-                self.sock.sendto((FIXTURES / answers[message_id]).read_bytes(), source)
+                self.sock.sendto((NATNET_FIXTURES / answers[message_id]).read_bytes(), source)
             if message_id == 4:
                 self.connected.set()
 
@@ -112,8 +112,8 @@ def built_frame(number: int, tracked: bool) -> bytes:
 def stream() -> list[bytes]:
     """What the fake sends: the real fixture frames among built ones, tracked and untracked, and
     one frame that does not carry the body at all (the occluded fixture: body 7 only)."""
-    real = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
-    other_body = (FIXTURES / "mocapframe_packet_occluded_v3.bin").read_bytes()
+    real = (NATNET_FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
+    other_body = (NATNET_FIXTURES / "mocapframe_packet_occluded_v3.bin").read_bytes()
     built = [built_frame(162735 + i, tracked=i % 3 != 1) for i in range(24)]
     return [real, *built[:12], other_body, *built[12:], real]
 

@@ -7,9 +7,9 @@ import logging
 import socket
 import struct
 from itertools import count
-from pathlib import Path
 
 import pytest
+from testdata import NATNET_FIXTURES
 
 from devices.natnet.client import ClientConfig, NatNetClient
 from devices.natnet.convert import pose_from_frame
@@ -22,7 +22,6 @@ from devices.natnet.sender import default_server_info
 from devices.natnet.server import NatNetServer
 from devices.natnet.udp import open_multicast_receiver, open_multicast_sender
 
-FIXTURES = Path(__file__).resolve().parents[2] / ".." / "shared" / "fixtures" / "natnet"
 CLOCK_HZ = 3_312_787
 GROUP = "239.255.42.99"
 
@@ -38,7 +37,7 @@ def free_udp_port() -> int:
 
 
 def model_definitions() -> ModelDefinitions:
-    real = decode_packet((FIXTURES / "modeldef_packet_v3.bin").read_bytes())
+    real = decode_packet((NATNET_FIXTURES / "modeldef_packet_v3.bin").read_bytes())
     assert isinstance(real, ModelDefinitions)
     tree = RigidBodyDescription("FakeTree", 7, -1, (0.0, 0.0, 0.0))
     return ModelDefinitions((*real.descriptions, tree))
@@ -69,7 +68,7 @@ def synthetic_frame(number: int, tree_tracked: bool) -> FrameOfData:
 
 
 def garbage() -> list[bytes]:
-    frame = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
+    frame = (NATNET_FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
     negative = bytearray(frame)
     struct.pack_into("<i", negative, 8, -1)
     return [b"", b"\x07", frame[:100], frame + b"junk", struct.pack("<HH", 11, 0), bytes(negative)]
@@ -79,8 +78,8 @@ def garbage() -> list[bytes]:
 def test_unicast_frames_arrive_in_order_and_exact(announced: bool, caplog: pytest.LogCaptureFixture) -> None:
     data_port = free_udp_port()
     info = default_server_info(data_port, clock_hz=CLOCK_HZ)
-    raw_frame = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
-    raw_occluded = (FIXTURES / "mocapframe_packet_occluded_v3.bin").read_bytes()
+    raw_frame = (NATNET_FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
+    raw_occluded = (NATNET_FIXTURES / "mocapframe_packet_occluded_v3.bin").read_bytes()
     plays: list[bytes | FrameOfData] = [
         raw_frame,
         synthetic_frame(162735, True),
@@ -170,7 +169,7 @@ def test_multicast_frames_reach_a_group_member() -> None:
         pytest.skip("IPv4 multicast to 239.255.42.99 over 127.0.0.1 does not loop back in this sandbox")
     data_port = free_udp_port()
     info = default_server_info(data_port, clock_hz=CLOCK_HZ, multicast=True, group=GROUP)
-    raw_frame = (FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
+    raw_frame = (NATNET_FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
     with NatNetServer(info, model_definitions(), multicast_interface="127.0.0.1") as server:
         config = ClientConfig(
             command_port=server.command_port,

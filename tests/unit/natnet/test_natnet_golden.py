@@ -4,9 +4,9 @@ and every packet written back byte for byte from its decoded values."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import pytest
+from testdata import NATNET_FIXTURES
 
 from devices.natnet.convert import latency_ns
 from devices.natnet.frame import FrameOfData
@@ -18,8 +18,7 @@ from devices.natnet.sender import Connect, Discovery, ServerInfo
 from devices.natnet.simple import EchoRequest, EchoResponse, RequestModelDef
 from devices.natnet.version import NATNET_3_0, Version
 
-FIXTURES = Path(__file__).resolve().parents[3] / ".." / "shared" / "fixtures" / "natnet"
-ALL_FIXTURES = sorted(p.name for p in FIXTURES.glob("*.bin"))
+ALL_FIXTURES = sorted(p.name for p in NATNET_FIXTURES.glob("*.bin"))
 V3 = NATNET_3_0
 
 
