@@ -3,6 +3,7 @@ prediction, and the online predictions agree with the offline pipeline's on >= 9
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from pathlib import Path
 
 import pytest
@@ -25,6 +26,20 @@ def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     train = blockcopy("train", str(tmp / "sim"), "--out", str(tmp / "model"))
     assert train.returncode == 0, train.stderr[-2000:]
     return tmp / "model"
+
+
+def expected_candidates(
+    states: list[GameState], state_t: list[int], intent: IntentPrediction
+) -> list[str] | None:
+    """The ids the rules offer in the newest recorded state at or before the intent's gaze sample
+    (as the predictor pairs them): the present stock pieces for a pick, every cell for a place.
+    ``None`` when that state calls for the other action: the predictor had not yet received it."""
+    state = states[max(bisect_right(state_t, intent.t_ns) - 1, 0)]
+    if ("pick" if state.held is None else "place") != intent.action:
+        return None
+    if intent.action == "pick":
+        return sorted(o.id for o in state.objects if o.kind == "stock" and o.present)
+    return sorted(o.id for o in state.objects if o.kind == "cell")
 
 
 def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> None:
@@ -51,10 +66,17 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     gaze = [r.message for r in msgs if isinstance(r.message, ScreenGaze)]
     assert {i.action for i in intents} == {"pick", "place"}
     assert len(intents) >= 0.9 * len(gaze)
+    states = [r.message for r in msgs if isinstance(r.message, GameState)]
     for i in intents:
         assert i.predicted_id == max(i.candidates, key=lambda c: c.probability).id
-        assert len(i.candidates) == (24 if i.action == "place" else len(i.candidates))
-    highlighted = [r.message.highlight_id for r in msgs if isinstance(r.message, GameState)]
+    state_t = [s.t_ns for s in states]
+    paired = [(i, expected_candidates(states, state_t, i)) for i in intents]
+    checked = [(sorted(c.id for c in i.candidates), ids) for i, ids in paired if ids is not None]
+    wrong = [(got, ids) for got, ids in checked if got != ids]
+    assert not wrong, wrong[:3]
+    assert {len(ids) for _, ids in checked} >= {24, 4}  # every cell to place; a full stock to pick
+    assert len(checked) >= 0.98 * len(intents)  # the same share as agreement.same_action below
+    highlighted = [s.highlight_id for s in states]
     assert sum(h is not None for h in highlighted) > 0.5 * len(highlighted)
     agreement = offline_agreement(path, model)
     assert agreement.same_action >= 0.98 * agreement.samples
