@@ -101,7 +101,9 @@ def test_a_valid_gaze_point_with_an_invalid_origin_drops_the_eye() -> None:
 
 def test_the_ray_is_json_clean() -> None:
     ray = gaze_ray_from_tobii(sdk_sample(None, RIGHT), t_ns=0)
-    assert all(math.isfinite(x) for x in (*(ray.origin_mm or ()), *(ray.direction or ())))
+    assert ray.valid and ray.origin_mm is not None and ray.direction is not None
+    assert len(ray.origin_mm) == len(ray.direction) == 3
+    assert all(math.isfinite(x) for x in (*ray.origin_mm, *ray.direction))
 
 
 def test_sample_time_is_the_callback_time_minus_the_sample_age() -> None:
