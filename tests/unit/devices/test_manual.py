@@ -23,7 +23,7 @@ from devices.manual import (
     run_keyboard_handle,
 )
 from game.pointer import PointerTracker
-from runtime.config import OPTITRACK_BACKENDS, SessionConfig, load_config, robot_geometry, screen_geometry
+from runtime.config import SessionConfig, load_config, robot_geometry, screen_geometry
 from runtime.geometry import Pose, gaze_on_screen, look_rotation, tip_on_screen
 from runtime.keys import GAME_POINTER, HANDLE_EVENTS
 from runtime.messages import HandleEvent, PointerSample
@@ -169,8 +169,8 @@ def test_the_keyboard_handle_publishes_the_game_windows_buttons(tmp_path: Path) 
     ]
 
 
-@pytest.mark.skipif("mouse" not in OPTITRACK_BACKENDS, reason="needs the optitrack 'mouse' backend in config")
 def test_the_manual_config_loads() -> None:
+    # load_config checks every backend name against its registry, so a missing one fails here
     config = load_config(REPO / "configs" / "manual.yaml")
     roles = config.roles
     assert roles.optitrack is not None and roles.optitrack.backend == "mouse"
