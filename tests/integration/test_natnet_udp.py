@@ -20,7 +20,6 @@ from devices.natnet.modeldef import ModelDefinitions, RigidBodyDescription
 from devices.natnet.protocol import decode_packet
 from devices.natnet.sender import default_server_info
 from devices.natnet.server import NatNetServer
-from devices.natnet.udp import open_multicast_receiver, open_multicast_sender
 
 CLOCK_HZ = 3_312_787
 GROUP = "239.255.42.99"
@@ -149,24 +148,33 @@ def test_connect_times_out_without_a_server() -> None:
         client.connect(timeout_s=0.2)
 
 
-def multicast_works_on_loopback() -> bool:
-    try:
-        receiver = open_multicast_receiver(GROUP, 0, "127.0.0.1")
-        sender = open_multicast_sender("127.0.0.1")
-    except OSError:
-        return False
-    with receiver, sender:
-        receiver.settimeout(0.5)
-        sender.sendto(b"probe", (GROUP, receiver.getsockname()[1]))
+def multicast_loopback_fault() -> str | None:
+    """Why this host cannot loop IPv4 multicast back over 127.0.0.1, or ``None`` if it can.
+
+    Plain sockets only, none of the code under test: a bug there must fail the test, not skip it.
+    """
+    with (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as receiver,
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender,
+    ):
         try:
-            return receiver.recv(16) == b"probe"
-        except OSError:
-            return False
+            receiver.bind(("", 0))
+            membership = socket.inet_aton(GROUP) + socket.inet_aton("127.0.0.1")
+            receiver.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, membership)
+            sender.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_IF, socket.inet_aton("127.0.0.1"))
+            sender.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
+            receiver.settimeout(0.5)
+            sender.sendto(b"probe", (GROUP, receiver.getsockname()[1]))
+            got = receiver.recv(16)
+        except OSError as err:
+            return f"{type(err).__name__}: {err}"
+        return None if got == b"probe" else f"received {got!r} instead of b'probe'"
 
 
 def test_multicast_frames_reach_a_group_member() -> None:
-    if not multicast_works_on_loopback():
-        pytest.skip("IPv4 multicast to 239.255.42.99 over 127.0.0.1 does not loop back in this sandbox")
+    fault = multicast_loopback_fault()
+    if fault is not None:
+        pytest.skip(f"IPv4 multicast to {GROUP} over 127.0.0.1 does not loop back on this host ({fault})")
     data_port = free_udp_port()
     info = default_server_info(data_port, clock_hz=CLOCK_HZ, multicast=True, group=GROUP)
     raw_frame = (NATNET_FIXTURES / "mocapframe_packet_v3.bin").read_bytes()
