@@ -18,8 +18,8 @@ import os
 import socket
 import threading
 import time
-from collections import defaultdict
-from collections.abc import Callable
+from collections import defaultdict, deque
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -36,6 +36,8 @@ log = logging.getLogger(__name__)
 
 M = TypeVar("M", bound=Message)
 HEARTBEAT_S = 0.2
+#: How far back a heartbeat thread's lateness (``RoleStatus.beat_lag_ms``) is remembered.
+BEAT_LAG_WINDOW_S = 10.0
 
 
 def zenoh_config(
@@ -66,6 +68,25 @@ class BusSettings:
         conf = zenoh_config("client", [], list(self.connect), self.multicast_scouting)
         self.security.apply(conf)
         return conf
+
+
+class RecentMax:
+    """The largest value added over the last ``window_s`` seconds (of the caller's clock)."""
+
+    def __init__(self, window_s: float):
+        self.window_s = window_s
+        self._items: deque[tuple[float, float]] = deque()
+
+    def add(self, value: float, now: float) -> None:
+        while self._items and self._items[-1][1] <= value:
+            self._items.pop()  # a larger newer value outlives every smaller older one
+        self._items.append((now, value))
+
+    def value(self, now: float | None = None) -> float:
+        now = time.monotonic() if now is None else now
+        while self._items and now - self._items[0][0] > self.window_s:
+            self._items.popleft()
+        return max(0.0, self._items[0][1]) if self._items else 0.0
 
 
 class RateLimitedLog:
@@ -146,13 +167,19 @@ class Bus:
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._heartbeat: threading.Thread | None = None
+        self._beat_lag = RecentMax(BEAT_LAG_WINDOW_S)
 
     # --- lifetime ---
     def __enter__(self) -> Bus:
         self._session = zenoh.open(self.settings.zenoh_config())
         self._token = self.session.liveliness().declare_token(self.keys.alive(self.role))
+        # Heartbeats go ahead of data (a burst of samples must not delay them) and are never
+        # queued: a late one is worth nothing, the next one follows in HEARTBEAT_S.
         self._status_pub = self.session.declare_publisher(
-            self.keys.status(self.role), congestion_control=zenoh.CongestionControl.DROP
+            self.keys.status(self.role),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=zenoh.Priority.INTERACTIVE_HIGH,
+            express=True,
         )
         self._status_seq = 0
         self._heartbeat = threading.Thread(target=self._beat, name=f"{self.role}-heartbeat", daemon=True)
@@ -196,6 +223,11 @@ class Bus:
         with self._lock:
             self.counters[name] += n
 
+    def set_counts(self, counts: Mapping[str, int]) -> None:
+        """Report counters kept elsewhere (a model's own) with the heartbeat, as they are now."""
+        with self._lock:
+            self.counters.update(counts)
+
     def fault(self, kind: str, text: str) -> None:
         """Count a fault under ``kind`` and log it at a limited rate."""
         self.count(kind)
@@ -218,6 +250,7 @@ class Bus:
             rates_hz=dict(self.rates_hz),
             detail=self.detail,
             loop_age_ms=int(1000 * self._loop_age_s()) if self._loop_age_s is not None else 0,
+            beat_lag_ms=int(1000 * self._beat_lag.value()),
         )
         self._status_seq += 1
         with contextlib.suppress(zenoh.ZError):
@@ -238,7 +271,11 @@ class Bus:
         )
 
     def _beat(self) -> None:
-        while not self._stop.wait(HEARTBEAT_S):
+        due = time.monotonic() + HEARTBEAT_S
+        while not self._stop.wait(max(0.0, due - time.monotonic())):
+            now = time.monotonic()
+            self._beat_lag.add(now - due, now)
+            due = now + HEARTBEAT_S
             self.send_status()
 
     # --- data ---

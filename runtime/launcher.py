@@ -41,10 +41,12 @@ from runtime.messages import (
 from runtime.role import SessionInfo
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
+from runtime.supervision import HangJudge
 
 log = logging.getLogger(__name__)
 
 STOP_GRACE_S = 3.0
+POLL_S = 0.02
 KILL_GRACE_S = 1.5
 
 
@@ -121,6 +123,7 @@ class Launcher:
         self.session_events: Publisher[SessionEvent] | None = None
         self.restarts: dict[str, int] = {}
         self.trial_command: Callable[[str], SessionControl] | None = None
+        self.judge = HangJudge(s.hang_timeout_s)
 
     # --- processes ---
     def spawn(self, role: str) -> None:
@@ -131,7 +134,7 @@ class Launcher:
         if self.config.roles.game is not None and self.config.game.display == "offscreen":
             env["SDL_VIDEODRIVER"] = "dummy"
         popen = subprocess.Popen(
-            [sys.executable, "-m", "runtime.role", role, str(info_path)],
+            [sys.executable, "-m", "runtime.role", role, str(info_path), "--parent", str(os.getpid())],
             stdout=log_file,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
@@ -141,16 +144,17 @@ class Launcher:
         self.procs[role] = RoleProcess(role, popen, log_path, log_file)
 
     def check_processes(self) -> None:
-        """Detect roles that died (exit) or hang (no heartbeat, or a main loop that stopped
-        checking in, for longer than ``session.hang_timeout_s``), and apply their restart policy."""
+        """Detect roles that died (exit) or hang, and apply their restart policy. A late heartbeat
+        alone is load, not a hang: :class:`runtime.supervision.HangJudge` decides on evidence."""
         now = time.monotonic()
-        hang_s = self.config.session.hang_timeout_s
         for role, seen in list(self.board.seen_at.items()):
-            if role not in self.procs and role in self.board.roles and now - seen > max(hang_s, 2.0):
-                msg = f"remote role {role} has sent no heartbeat for {now - seen:.1f} s"
-                self.publish_event("role_hung", role, None, msg)
-                self.failures.append(msg)
-                raise SessionFailed(msg)
+            if role not in self.procs and role in self.board.roles:
+                verdict = self.judge.remote(self.board.status.get(role), now - seen, now)
+                if verdict is not None:
+                    msg = f"remote role {role} hangs: {verdict}"
+                    self.publish_event("role_hung", role, None, msg)
+                    self.failures.append(msg)
+                    raise SessionFailed(msg)
         for role, p in list(self.procs.items()):
             code = p.popen.poll()
             if code is not None:
@@ -159,13 +163,13 @@ class Launcher:
             status = self.board.status.get(role)
             if role == "router" or status is None or status.state not in ("ready", "running"):
                 continue
-            silent_s = now - self.board.seen_at[role]
-            if silent_s > hang_s or status.loop_age_ms > 1000 * hang_s:
-                detail = f"no heartbeat for {silent_s:.2f} s, main loop silent for {status.loop_age_ms} ms"
-                log.warning("role %s hangs (%s): killing it", role, detail)
+            verdict = self.judge.local(role, status, now - self.board.seen_at[role], p.popen.pid, now)
+            if verdict is not None:
+                log.warning("role %s hangs (%s): killing it", role, verdict)
                 p.popen.kill()
                 p.popen.wait()
-                self.on_failure(role, p.popen.returncode, "role_hung", detail)
+                self.judge.forget(role)
+                self.on_failure(role, p.popen.returncode, "role_hung", verdict)
 
     def on_failure(self, role: str, code: int, kind: str, detail: str = "") -> None:
         p = self.procs[role]
@@ -270,7 +274,10 @@ class Launcher:
                 raise KeyboardInterrupt
             if time.monotonic() > deadline:
                 raise SessionFailed(f"timed out after {timeout_s:.0f} s waiting for {what}")
-            time.sleep(0.02)
+            asleep = time.monotonic()
+            time.sleep(POLL_S)
+            woke = time.monotonic()
+            self.judge.note_lag(woke - asleep - POLL_S, woke)  # how starved this machine is
 
     def run(self) -> SessionResult:
         self.session_dir.mkdir(parents=True, exist_ok=True)

@@ -286,7 +286,9 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     """A role's heartbeat and counters, on ``bc/<session>/@status/<role>``.
 
     ``loop_age_ms``: how long ago the role's main loop last checked in; a large value with a
-    running heartbeat means the main loop hangs.
+    running heartbeat means the main loop hangs. ``beat_lag_ms``: the most the heartbeat thread
+    woke up late over the last few seconds, which is how starved of CPU the process is: the
+    launcher allows a main loop that much more (and more) before it calls it hung.
     """
 
     role: str
@@ -296,6 +298,7 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     rates_hz: dict[str, float] = msgspec.field(default_factory=dict)
     detail: str = ""
     loop_age_ms: int = 0
+    beat_lag_ms: int = 0
 
 
 class SessionControl(Message, frozen=True, kw_only=True):

@@ -1,6 +1,7 @@
 """What every role process shares: its context, its entry point, and the registry of roles.
 
-The launcher starts each role as ``python -m runtime.role ROLE SESSION_JSON``. The session file
+The launcher starts each role as ``python -m runtime.role ROLE SESSION_JSON --parent PID``; a role
+ends when that launcher is gone (:func:`watch_parent`). The session file
 (written by the launcher) holds the resolved config, the session id, the clock's epoch and scale and
 the bus endpoints. Roles are looked up by name in :data:`ROLE_MODULES`; nothing in a config names
 code to import.
@@ -12,6 +13,7 @@ import argparse
 import importlib
 import json
 import logging
+import os
 import queue
 import signal
 import sys
@@ -29,6 +31,12 @@ from runtime.config import SessionConfig, load_config_json
 from runtime.keys import SessionKeys
 from runtime.messages import SessionControl
 from runtime.security import client_security
+
+log = logging.getLogger(__name__)
+#: How often a role started by the launcher checks that the launcher is still there.
+ORPHAN_POLL_S = 0.25
+#: After the launcher died, how long a role may take to finish (the recorder its file) before it exits.
+ORPHAN_EXIT_S = 8.0
 
 #: role name → module with ``main(ctx: RoleContext) -> int``.
 ROLE_MODULES = {
@@ -142,7 +150,30 @@ def make_context(role: str, info: SessionInfo) -> RoleContext:
     return RoleContext(role, info, config, clock)
 
 
-def run(role: str, info_path: Path, main: Callable[[RoleContext], int] | None = None) -> int:
+def watch_parent(parent_pid: int, stop: threading.Event, exit_after_s: float = ORPHAN_EXIT_S) -> None:
+    """End this process when ``parent_pid`` (the launcher) is gone: ``stop`` first, so the role
+    finishes as on a ``stop`` command (the recorder closes its file), then, if it is still running
+    ``exit_after_s`` later, a hard exit. Polls ``os.getppid()``: an orphan is re-parented."""
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(ORPHAN_POLL_S)
+        log.warning("the launcher (pid %d) is gone: stopping", parent_pid)
+        stop.set()
+        time.sleep(exit_after_s)
+        log.error("still running %.0f s after the launcher died: exiting", exit_after_s)
+        logging.shutdown()
+        os._exit(3)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def run(
+    role: str,
+    info_path: Path,
+    main: Callable[[RoleContext], int] | None = None,
+    parent_pid: int | None = None,
+) -> int:
     logging.basicConfig(
         level=logging.INFO,
         format=f"%(asctime)s {role} %(levelname)s %(name)s: %(message)s",
@@ -155,6 +186,8 @@ def run(role: str, info_path: Path, main: Callable[[RoleContext], int] | None = 
 
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
+    if parent_pid is not None:
+        watch_parent(parent_pid, ctx.stop)
     if main is None:
         main = importlib.import_module(ROLE_MODULES[role]).main
     return int(main(ctx))
@@ -164,8 +197,9 @@ def entry() -> None:
     parser = argparse.ArgumentParser(description="run one role of a study session")
     parser.add_argument("role", choices=sorted(ROLE_MODULES))
     parser.add_argument("session_json", type=Path)
+    parser.add_argument("--parent", type=int, help="end when this process (the launcher) is gone")
     args = parser.parse_args()
-    sys.exit(run(args.role, args.session_json))
+    sys.exit(run(args.role, args.session_json, parent_pid=args.parent))
 
 
 if __name__ == "__main__":

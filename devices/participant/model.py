@@ -46,6 +46,10 @@ _MAX_HORIZON_NS = max(_HORIZON_NS.values())
 _AIM_OK_MM = 28.0
 _RETRY_DELAY_NS = 100 * MS
 _MAX_DELAYS = 12
+#: Session time without a change in the game (a pick, a turn, a placement, a release) after which
+#: the plan is given up and made anew from the game state: longer than any episode of the
+#: population (see docs/participant-model.md), so a normal episode never reaches it.
+STALL_NS = 20 * S
 
 
 @dataclass(order=True)
@@ -105,8 +109,12 @@ class SimulatedParticipant:
         self._plan: Plan | None = None
         self._pick_ns: int | None = None
         self._held_seen = False
+        self._held_seen_ns = 0
         self._delays = 0
         self._corrections = 0
+        self._progress_mark: object = None
+        self._progress_ns = 0
+        self._stalled_trial: int | None = None
         self._done_until: dict[str, int] = {}  # cells believed complete, until the game shows it
         self._returning_type: int | None = None
         self._gaze_end: tuple[int, Vec2] = (0, self.gaze_rest_mm)
@@ -137,6 +145,7 @@ class SimulatedParticipant:
 
     def _start_trial(self, state: GameState, t_ns: int) -> None:
         self._trial = state.trial
+        self._progress_ns = state.t_ns
         self._pending.clear()
         self._done_until.clear()
         self._returning_type = None
@@ -219,29 +228,57 @@ class SimulatedParticipant:
     # --- supervision ---------------------------------------------------------------------------
 
     def _supervise(self, state: GameState, t_ns: int) -> None:
-        if state.held is not None:
-            self._held_seen = True
+        """Compare the plan with what the game shows. Every judgement of what the game did is
+        made on the time the state shows (``state.t_ns``), never on the time it is looked at: on
+        a slow machine the picture arrives late, and a late picture is not a failure."""
+        self._note_progress(state)
+        if state.held is not None and not self._held_seen:
+            self._held_seen, self._held_seen_ns = True, state.t_ns
         plan = self._plan
         gripper_ns = round(self.params.gripper_s * S)
-        if (
-            plan is not None
-            and plan.action == "place"
-            and not self._held_seen
-            and self._pick_ns is not None
-            and t_ns > self._pick_ns + gripper_ns + 600 * MS
-        ):
-            self._failed_pick(state, t_ns)
+        if plan is not None and plan.action == "place":
+            if (
+                not self._held_seen
+                and self._pick_ns is not None
+                and state.t_ns > self._pick_ns + gripper_ns + 600 * MS
+            ):
+                self._replan(state, t_ns, "failed_picks", release=True)
+            elif self._held_seen and state.held is None and state.t_ns > self._held_seen_ns:
+                # The game shows the gripper empty though nothing was released: the piece is gone.
+                self._replan(state, t_ns, "pieces_lost", release=state.gripper != "open")
         elif plan is None and state.held is None and state.gripper == "open" and not self._pending:
             # Nothing planned though the game goes on (a surprise mismatch, a lost piece): pick again.
             self._restart_from_published(t_ns)
             self._plan_pick(state, t_ns, t_ns + self.lookahead_ns)
+        if state.t_ns - self._progress_ns > STALL_NS and self._trial is not None:
+            if self._stalled_trial != self._trial:
+                log.warning(
+                    "no progress for %.0f session s in trial %d (placed %d): replanning from the game",
+                    (state.t_ns - self._progress_ns) / S,
+                    self._trial,
+                    state.placed,
+                )
+                self._stalled_trial = self._trial
+            self._replan(state, t_ns, "stall_replans", release=state.gripper != "open")
 
-    def _failed_pick(self, state: GameState, t_ns: int) -> None:
-        self.counters["failed_picks"] += 1
-        log.debug("pick at %s ns did not take; releasing and trying again", self._pick_ns)
+    def _note_progress(self, state: GameState) -> None:
+        """Progress is a change the game shows: a piece placed, picked, turned or let go."""
+        held = state.held
+        mark = (state.placed, state.gripper, None if held is None else (held.block_type, held.orientation))
+        if mark != self._progress_mark:
+            self._progress_mark, self._progress_ns = mark, state.t_ns
+
+    def _replan(self, state: GameState, t_ns: int, reason: str, release: bool) -> None:
+        """Give up the plan and pick again from what the game shows, letting go first if asked."""
+        self.counters[reason] += 1
+        log.debug("%s: replanning at %d ns (pick at %s ns)", reason, t_ns, self._pick_ns)
         self._restart_from_published(t_ns)
-        self._push(HandleCommand(t_ns=0, at_ns=t_ns + self.lookahead_ns, kind="trigger_up"))
-        hand_free = t_ns + self.lookahead_ns + round(self.params.hand_reaction_s * S)
+        self._progress_ns = state.t_ns
+        self._held_seen = False
+        hand_free = t_ns + self.lookahead_ns
+        if release:
+            self._push(HandleCommand(t_ns=0, at_ns=t_ns + self.lookahead_ns, kind="trigger_up"))
+            hand_free += round(self.params.hand_reaction_s * S)
         self._plan_pick(state, t_ns, hand_free, retry=True)
 
     # --- emission ------------------------------------------------------------------------------

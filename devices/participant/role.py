@@ -7,6 +7,7 @@ gaze, hand and finger actions as plans (``participant/gaze``, ``participant/tip`
 
 from __future__ import annotations
 
+import contextlib
 import queue
 from typing import Any
 
@@ -45,13 +46,34 @@ def main(ctx: RoleContext) -> int:
         bus.subscribe(ctx.keys.data(*keys.GAME_EVENTS), GameEvent, inbox.put)
         bus.set_state("ready")
         while not ctx.stop.is_set():
-            try:
-                msg = inbox.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            if isinstance(msg, GameEvent):
-                participant.on_event(msg)
-            elif msg.running:
-                for command in participant.update(msg, ctx.clock.now_ns()):
+            state = newest_state(inbox, participant)
+            if state is not None and state.running:
+                for command in participant.update(state, ctx.clock.now_ns()):
                     publish(pubs, command)
+            bus.set_counts(participant.counters)
     return 0
+
+
+def newest_state(
+    inbox: queue.SimpleQueue[GameState | GameEvent], participant: SimulatedParticipant
+) -> GameState | None:
+    """Wait up to 0.1 s for news; hand every event over in order and return only the newest state.
+
+    A person looks at the screen as it is now, not at every frame they missed: on a slow machine
+    the states queue up faster than they are looked at, and taking them one by one would leave
+    the participant acting on an ever older picture of the game.
+    """
+    try:
+        batch = [inbox.get(timeout=0.1)]
+    except queue.Empty:
+        return None
+    with contextlib.suppress(queue.Empty):
+        while True:
+            batch.append(inbox.get_nowait())
+    state = None
+    for msg in batch:
+        if isinstance(msg, GameEvent):
+            participant.on_event(msg)
+        else:
+            state = msg
+    return state
