@@ -10,6 +10,10 @@ Conventions (see ``docs/protocol.md``):
 - ``seq``: per publisher, from 0, no gaps. ``t_ns``: the session clock when the sample was taken at
   its source. Device samples also carry ``device_t_ns``: the device's own clock, in nanoseconds.
 - Units live in field names: ``_m`` metres, ``_mm`` millimetres, ``_ns`` nanoseconds.
+- Every number is bounded in its type (so the JSON Schema states it): ``seq`` by MCAP's uint32,
+  times and other integers by int64 (``t_ns`` from 0), coordinates by what a lab can hold
+  (:data:`MAX_ABS_MM`, :data:`MAX_ABS_M`). :func:`decode` rejects a value outside them with
+  :class:`OutOfRange`, and a valid sample whose vector has no direction (:meth:`Message.impossible`).
 - JSON has no NaN: a value that is invalid in a sample is ``null`` on the wire (``None`` here).
 - Screen coordinates are millimetres on the screen's active area: origin at its top-left corner,
   x to the right, y down (the pixel raster's directions), z towards the viewer.
@@ -18,7 +22,9 @@ Conventions (see ``docs/protocol.md``):
 from __future__ import annotations
 
 import json
-from typing import Any, Literal, TypeAlias, TypeVar
+import math
+import re
+from typing import Annotated, Any, Literal, TypeAlias, TypeVar
 
 import msgspec
 
@@ -29,12 +35,57 @@ Quat: TypeAlias = tuple[float, float, float, float]
 #: Largest payload any subscriber accepts; anything larger is rejected before decoding.
 MAX_PAYLOAD_BYTES = 1 << 20
 
+# --- bounds: what MCAP and the code can hold, and what a lab can measure ----------------------------
+
+#: MCAP stores ``seq`` as a uint32 (and times as uint64); numpy and the readers hold int64.
+SEQ_MAX = 2**32 - 1
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+#: A coordinate beyond a kilometre is not a measurement of anything in a lab, but corrupt data.
+MAX_ABS_MM = 1e6
+MAX_ABS_M = 1e3
+#: A component of a direction or a quaternion (unitless, of any length) ...
+MAX_ABS_UNITLESS = 1e3
+#: ... whose vector, in a valid sample, is at least this long (a shorter one has no direction).
+MIN_NORM = 1e-6
+#: A sample stamped more than this ahead of the receiving role's session clock is rejected
+#: (:func:`ahead_of_clock`). Synchronised clocks agree to a fraction of a millisecond
+#: (:mod:`runtime.clocksync`); five seconds of session time is a wide margin, and a sample from
+#: days ahead would otherwise stay the "newest" for the rest of the trial.
+MAX_AHEAD_NS = 5_000_000_000
+
+Seq: TypeAlias = Annotated[int, msgspec.Meta(ge=0, le=SEQ_MAX)]
+#: Session time (from the session's start: never negative).
+TimeNs: TypeAlias = Annotated[int, msgspec.Meta(ge=0, le=INT64_MAX)]
+#: Any other integer: a device's clock, an offset, an exit code.
+Int64: TypeAlias = Annotated[int, msgspec.Meta(ge=INT64_MIN, le=INT64_MAX)]
+Count: TypeAlias = Annotated[int, msgspec.Meta(ge=0, le=INT64_MAX)]
+#: A trial's index from 0; the game's idle state between trials has trial -1.
+Trial: TypeAlias = Annotated[int, msgspec.Meta(ge=-1, le=INT64_MAX)]
+Mm: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_MM, le=MAX_ABS_MM)]
+Metres: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_M, le=MAX_ABS_M)]
+Unitless: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_UNITLESS, le=MAX_ABS_UNITLESS)]
+Fraction: TypeAlias = Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+Vec2Mm: TypeAlias = tuple[Mm, Mm]
+Vec3Mm: TypeAlias = tuple[Mm, Mm, Mm]
+Vec3M: TypeAlias = tuple[Metres, Metres, Metres]
+Direction: TypeAlias = tuple[Unitless, Unitless, Unitless]
+Quaternion: TypeAlias = tuple[Unitless, Unitless, Unitless, Unitless]
+
 
 class Message(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """Base of every wire message: a sequence number and the session time at the source."""
 
-    t_ns: int
-    seq: int = 0
+    t_ns: TimeNs
+    seq: Seq = 0
+
+    def impossible(self) -> str | None:
+        """Why this message, though within every field's bounds, describes nothing real (None:
+        it can). :func:`decode` rejects such a message as :class:`OutOfRange`."""
+        return None
+
+
+def _norm(v: tuple[float, ...]) -> float:
+    return math.sqrt(sum(c * c for c in v))
 
 
 # --- devices -----------------------------------------------------------------------------------
@@ -43,27 +94,44 @@ class Message(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
 class RigidBodyPose(Message, frozen=True, kw_only=True):
     """One rigid body in one motion-capture frame (Motive's frame: right-handed, Y up, metres)."""
 
-    device_t_ns: int
-    frame_number: int
-    body_id: int
+    device_t_ns: Int64
+    frame_number: Int64
+    body_id: Int64
     body_name: str
-    position_m: Vec3
-    orientation_xyzw: Quat
-    mean_error_m: float
+    position_m: Vec3M
+    orientation_xyzw: Quaternion
+    mean_error_m: Metres
     valid: bool
-    latency_ns: int | None = None
+    latency_ns: Int64 | None = None
     replayed: bool = False
+
+    def impossible(self) -> str | None:
+        q = self.orientation_xyzw
+        n = _norm(q)
+        if self.valid and n < MIN_NORM:
+            return f"orientation_xyzw {q} of a valid pose has length {n:.3g} < {MIN_NORM:g}"
+        return None
 
 
 class GazeRay(Message, frozen=True, kw_only=True):
     """The eye tracker's gaze ray in the tracker's own frame (mm); ``None`` fields when invalid."""
 
-    device_t_ns: int
-    origin_mm: Vec3 | None
-    direction: Vec3 | None
+    device_t_ns: Int64
+    origin_mm: Vec3Mm | None
+    direction: Direction | None
     valid: bool
-    pupil_mm: float | None = None
+    pupil_mm: Mm | None = None
     replayed: bool = False
+
+    def impossible(self) -> str | None:
+        if not self.valid:
+            return None
+        if self.origin_mm is None or self.direction is None:
+            return "a valid ray needs origin_mm and direction"
+        n = _norm(self.direction)
+        if n < MIN_NORM:
+            return f"direction {self.direction} of a valid ray has length {n:.3g} < {MIN_NORM:g}"
+        return None
 
 
 HandleKind: TypeAlias = Literal["trigger_down", "trigger_up", "rotate"]
@@ -72,7 +140,7 @@ HandleKind: TypeAlias = Literal["trigger_down", "trigger_up", "rotate"]
 class HandleEvent(Message, frozen=True, kw_only=True):
     """A trigger pull or release, or a press of the rotate button, on the robot's handle."""
 
-    device_t_ns: int
+    device_t_ns: Int64
     kind: HandleKind
     replayed: bool = False
 
@@ -89,22 +157,27 @@ class ScreenGaze(Message, frozen=True, kw_only=True):
     robot pose).
     """
 
-    x_mm: float | None
-    y_mm: float | None
+    x_mm: Mm | None
+    y_mm: Mm | None
     valid: bool
     on_screen: bool
-    eye_distance_mm: float | None = None
-    source_seq: int = 0
+    eye_distance_mm: Mm | None = None
+    source_seq: Seq = 0
+
+    def impossible(self) -> str | None:
+        if self.valid and (self.x_mm is None or self.y_mm is None):
+            return f"a valid gaze point needs x_mm and y_mm (x_mm {self.x_mm}, y_mm {self.y_mm})"
+        return None
 
 
 class TipPosition(Message, frozen=True, kw_only=True):
     """The robot tip in screen mm; ``z_mm`` is its distance in front of the screen plane."""
 
-    x_mm: float
-    y_mm: float
-    z_mm: float
+    x_mm: Mm
+    y_mm: Mm
+    z_mm: Mm
     valid: bool
-    source_seq: int = 0
+    source_seq: Seq = 0
 
 
 # --- game --------------------------------------------------------------------------------------
@@ -124,11 +197,11 @@ class GameObject(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_field
 
     id: str
     kind: ObjectKind
-    block_type: int
-    orientation: int
-    x_mm: float
-    y_mm: float
-    size_mm: float
+    block_type: Count
+    orientation: Count
+    x_mm: Mm
+    y_mm: Mm
+    size_mm: Mm
     complete: bool = False
     present: bool = True
 
@@ -136,24 +209,24 @@ class GameObject(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_field
 class HeldPiece(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     """The piece in the gripper."""
 
-    block_type: int
-    orientation: int
+    block_type: Count
+    orientation: Count
     from_id: str
 
 
 class GameState(Message, frozen=True, kw_only=True):
     """The whole visible game, published at >= 30 Hz."""
 
-    trial: int
+    trial: Trial
     running: bool
     objects: list[GameObject]
     held: HeldPiece | None
     gripper: GripperState
-    gripper_progress: float
-    tip_x_mm: float | None
-    tip_y_mm: float | None
-    placed: int
-    to_place: int
+    gripper_progress: Fraction
+    tip_x_mm: Mm | None
+    tip_y_mm: Mm | None
+    placed: Count
+    to_place: Count
     highlight_id: str | None = None
 
 
@@ -167,14 +240,14 @@ class GameEvent(Message, frozen=True, kw_only=True):
     that caused it, and ``handle_seq`` the ``seq`` of that handle event.
     """
 
-    trial: int
+    trial: Trial
     kind: GameEventKind
     object_id: str | None = None
-    block_type: int | None = None
-    orientation: int | None = None
-    placed: int = 0
-    complete_cells: int = 0
-    handle_seq: int | None = None
+    block_type: Count | None = None
+    orientation: Count | None = None
+    placed: Count = 0
+    complete_cells: Count = 0
+    handle_seq: Seq | None = None
 
 
 class PointerSample(Message, frozen=True, kw_only=True):
@@ -186,9 +259,9 @@ class PointerSample(Message, frozen=True, kw_only=True):
     rate and on every button or key change.
     """
 
-    x_mm: float | None
-    y_mm: float | None
-    buttons: int = 0
+    x_mm: Mm | None
+    y_mm: Mm | None
+    buttons: Count = 0
     keys: tuple[str, ...] = ()
 
 
@@ -199,10 +272,10 @@ class GazeSegment(Message, frozen=True, kw_only=True):
     """The simulated participant's true gaze: a saccade from ``from_mm`` at ``start_ns`` to
     ``to_mm`` at ``end_ns``, then a fixation on ``to_mm`` until the next segment starts."""
 
-    start_ns: int
-    end_ns: int
-    from_mm: Vec2
-    to_mm: Vec2
+    start_ns: Int64
+    end_ns: Int64
+    from_mm: Vec2Mm
+    to_mm: Vec2Mm
     target_id: str | None = None
 
 
@@ -210,17 +283,17 @@ class TipSegment(Message, frozen=True, kw_only=True):
     """The simulated participant's hand: the tip moves from ``from_mm`` to ``to_mm`` (screen mm,
     z in front of the screen) on a minimum-jerk path between ``start_ns`` and ``end_ns``."""
 
-    start_ns: int
-    end_ns: int
-    from_mm: Vec3
-    to_mm: Vec3
+    start_ns: Int64
+    end_ns: Int64
+    from_mm: Vec3Mm
+    to_mm: Vec3Mm
     target_id: str | None = None
 
 
 class HandleCommand(Message, frozen=True, kw_only=True):
     """The simulated participant presses or releases a control at ``at_ns``."""
 
-    at_ns: int
+    at_ns: Int64
     kind: HandleKind
 
 
@@ -229,7 +302,7 @@ class HandleCommand(Message, frozen=True, kw_only=True):
 
 class Candidate(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
     id: str
-    probability: float
+    probability: Fraction
 
 
 class IntentPrediction(Message, frozen=True, kw_only=True):
@@ -241,7 +314,7 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     action: Literal["pick", "place"]
     candidates: list[Candidate]
     predicted_id: str | None
-    compute_ns: int
+    compute_ns: Count
     model: str = ""
 
 
@@ -257,8 +330,8 @@ class SessionEvent(Message, frozen=True, kw_only=True):
 
     kind: SessionEventKind
     role: str | None = None
-    exit_code: int | None = None
-    restarts: int = 0
+    exit_code: Int64 | None = None
+    restarts: Count = 0
     detail: str = ""
 
 
@@ -273,9 +346,9 @@ class ClockOffset(Message, frozen=True, kw_only=True):
 
     role: str
     host: str
-    offset_ns: int
-    previous_offset_ns: int
-    rtt_ns: int
+    offset_ns: Int64
+    previous_offset_ns: Int64
+    rtt_ns: Count
     keys: list[str] = msgspec.field(default_factory=list)
 
 
@@ -292,13 +365,13 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     """
 
     role: str
-    pid: int
+    pid: Count
     state: Literal["starting", "ready", "running", "done", "failed"]
-    counters: dict[str, int] = msgspec.field(default_factory=dict)
+    counters: dict[str, Int64] = msgspec.field(default_factory=dict)
     rates_hz: dict[str, float] = msgspec.field(default_factory=dict)
     detail: str = ""
-    loop_age_ms: int = 0
-    beat_lag_ms: int = 0
+    loop_age_ms: Count = 0
+    beat_lag_ms: Count = 0
 
 
 class SessionControl(Message, frozen=True, kw_only=True):
@@ -309,9 +382,9 @@ class SessionControl(Message, frozen=True, kw_only=True):
     """
 
     command: Literal["prepare_trial", "start_trial", "end_trial", "stop"]
-    trial: int = 0
+    trial: Trial = 0
     trial_name: str = ""
-    seed: int = 0
+    seed: Count = 0
     practice: bool = False
 
 
@@ -352,6 +425,14 @@ class MessageError(ValueError):
     """A payload that is not a valid message of the expected type."""
 
 
+class OutOfRange(MessageError):
+    """A well-formed message holding a value outside its field's bounds, or an impossible one."""
+
+
+#: How msgspec words a value outside a ``Meta`` bound (or beyond what a float can hold).
+_BOUND_ERROR = re.compile(r"Expected `\w+` [<>]=|[Nn]umber out of range|[Ii]nteger value out of range")
+
+
 def encode(message: Message) -> bytes:
     """The message's JSON bytes."""
     return _encoder.encode(message)
@@ -364,10 +445,26 @@ def decode(payload: bytes | bytearray | memoryview, cls: type[M]) -> M:
     try:
         result: M = _decoders[cls].decode(payload)
     except msgspec.ValidationError as err:
-        raise MessageError(f"{cls.__name__}: {err}") from err
+        error = OutOfRange if _BOUND_ERROR.search(str(err)) else MessageError
+        raise error(f"{cls.__name__}: {err}") from err
     except msgspec.DecodeError as err:
         raise MessageError(f"{cls.__name__}: not JSON ({err})") from err
+    problem = result.impossible()
+    if problem is not None:
+        raise OutOfRange(f"{cls.__name__}: {problem}")
     return result
+
+
+def ahead_of_clock(msg: Message, now_ns: int) -> str | None:
+    """Why ``msg`` is stamped too far ahead of a session clock reading ``now_ns`` to be taken
+    (more than :data:`MAX_AHEAD_NS`), or None. Every subscriber checks it on receipt."""
+    ahead_ns = msg.t_ns - now_ns
+    if ahead_ns <= MAX_AHEAD_NS:
+        return None
+    return (
+        f"{type(msg).__name__} seq {msg.seq}: t_ns {msg.t_ns} is {ahead_ns / 1e9:.4g} s ahead of the "
+        f"session clock ({now_ns}); at most {MAX_AHEAD_NS / 1e9:g} s is allowed"
+    )
 
 
 def schema_name(cls: type[Message]) -> str:

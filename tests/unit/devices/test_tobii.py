@@ -155,7 +155,8 @@ def test_the_role_publishes_every_sample_of_the_tracker(
 ) -> None:
     _, tracker = fake_sdk
     config = SessionConfig()
-    info = SessionInfo("tobiitest", time.time_ns(), 1.0, (), str(tmp_path), config.to_json())
+    # A session that has run for a second: a sample taken 5 ms ago is not from before its start.
+    info = SessionInfo("tobiitest", time.time_ns() - 10**9, 1.0, (), str(tmp_path), config.to_json())
     ctx = make_context("eyetracker", info)
     received: list[GazeRay] = []
     with ctx.open_bus(listen_control=False) as bus:
