@@ -29,7 +29,16 @@ import zenoh
 from runtime.clock import SessionClock
 from runtime.clocksync import ClockSample, ClockSync, serve_clock
 from runtime.keys import CLOCK_STREAM, SessionKeys
-from runtime.messages import ClockOffset, Message, MessageError, RoleStatus, decode, encode
+from runtime.messages import (
+    ClockOffset,
+    Message,
+    MessageError,
+    OutOfRange,
+    RoleStatus,
+    ahead_of_clock,
+    decode,
+    encode,
+)
 from runtime.security import ClientSecurity
 
 log = logging.getLogger(__name__)
@@ -288,14 +297,24 @@ class Bus:
         return Publisher(self, key, cls, block)
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
-        """Call ``handler`` with each valid message on ``key`` (on zenoh's thread: keep it short)."""
+        """Call ``handler`` with each valid message on ``key`` (on zenoh's thread: keep it short).
+
+        Rejected, counted and logged instead: a payload that is not a ``cls``
+        (``rejected:<key>``), one with a value outside its bounds or impossible
+        (``rejected_out_of_range:<key>``), one stamped far ahead of this role's session clock
+        (``rejected_future:<key>``, see :data:`runtime.messages.MAX_AHEAD_NS`)."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             payload = sample.payload.to_bytes()
             try:
                 msg = decode(payload, cls)
             except MessageError as err:
-                self.fault(f"rejected:{key}", f"{self.role}: rejected a message on {sample.key_expr}: {err}")
+                kind = "rejected_out_of_range" if isinstance(err, OutOfRange) else "rejected"
+                self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {sample.key_expr}: {err}")
+                return
+            ahead = ahead_of_clock(msg, self.clock.now_ns())
+            if ahead is not None:
+                self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {sample.key_expr}: {ahead}")
                 return
             self.count(f"received:{key}")
             try:
