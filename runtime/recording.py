@@ -30,6 +30,7 @@ from runtime import __version__
 from runtime.messages import (
     MESSAGE_TYPES,
     SCHEMA_PREFIX,
+    SEQ_MAX,
     Message,
     MessageError,
     decode,
@@ -42,6 +43,7 @@ SESSION_METADATA = "blockcopy.session"
 SUMMARY_METADATA = "blockcopy.summary"
 CONFIG_ATTACHMENT = "config.yaml"
 FLUSH_INTERVAL_NS = 200_000_000  # < 250 ms: what a crash may lose at most
+U64_MAX = 2**64 - 1  # MCAP's times
 
 
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
@@ -52,7 +54,16 @@ class _FastChunkBuilder(ChunkBuilder):
     seven: the same bytes, a third of the time (a batch simulation writes millions of messages)."""
 
     def add_message(self, message: McapMessage) -> None:
-        log_time = message.log_time
+        log_time, data = message.log_time, message.data
+        # packed first: a value the header cannot hold raises before anything is changed
+        header = _MESSAGE_HEADER.pack(
+            Opcode.MESSAGE,
+            22 + len(data),
+            message.channel_id,
+            message.sequence,
+            log_time,
+            message.publish_time,
+        )
         if self.num_messages == 0 or log_time < self.message_start_time:
             self.message_start_time = log_time
         self.message_end_time = max(self.message_end_time, log_time)
@@ -62,17 +73,7 @@ class _FastChunkBuilder(ChunkBuilder):
         buffer = self.record_writer._buffer
         index.records.append((log_time, buffer.tell()))
         self.num_messages += 1
-        data = message.data
-        buffer.write(
-            _MESSAGE_HEADER.pack(
-                Opcode.MESSAGE,
-                22 + len(data),
-                message.channel_id,
-                message.sequence,
-                log_time,
-                message.publish_time,
-            )
-        )
+        buffer.write(header)
         buffer.write(data)
 
 
@@ -163,14 +164,20 @@ class RecordingWriter:
         return channel
 
     def write_raw(self, key: str, type_name: str, payload: bytes, log_time_ns: int, msg: Message) -> None:
-        """Write an already-encoded, already-validated payload of ``msg``."""
+        """Write an already-encoded, already-validated payload of ``msg``. A message MCAP cannot
+        hold (``seq`` beyond a uint32, a time beyond a uint64) raises :class:`RecordingError`
+        before anything is written: the file stays valid."""
         if self._file is None:
             raise RecordingError(f"{self.path}: write after close")
+        log_ns, publish_ns = max(0, log_time_ns), max(0, msg.t_ns)
+        if not (0 <= msg.seq <= SEQ_MAX and log_ns <= U64_MAX and publish_ns <= U64_MAX):
+            raise RecordingError(
+                f"{self.path}: {key} message seq {msg.seq}, t_ns {msg.t_ns}, log time {log_time_ns}: "
+                f"MCAP holds a seq of 0..{SEQ_MAX} and times of 0..{U64_MAX}"
+            )
         channel = self._channel(key, type_name)
         self.stats[key].see(msg.seq)
-        self._writer.add_message(
-            channel, max(0, log_time_ns), payload, publish_time=max(0, msg.t_ns), sequence=msg.seq
-        )
+        self._writer.add_message(channel, log_ns, payload, publish_time=publish_ns, sequence=msg.seq)
         self.maybe_flush()
 
     def write(self, key: str, msg: Message, log_time_ns: int) -> None:
