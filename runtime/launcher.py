@@ -380,7 +380,11 @@ class Launcher:
         control.publish(start)
         if cfg.roles.game is not None and cfg.session.duration_s is None:
             limit_s = cfg.session.trial_timeout_s / cfg.session.time_scale
-            self.wait_until(lambda: self._trial_complete(index), limit_s, f"trial {name} to complete")
+            self.board.progress_at["placements"] = time.monotonic()
+            try:
+                self.wait_until(lambda: self._trial_complete(index), limit_s, f"trial {name} to complete")
+            except SessionFailed as err:
+                raise SessionFailed(f"{err} ({self._stall_report(limit_s)})") from None
         else:
             duration_s = cfg.session.duration_s or 10.0
             end_ns = start_ns + int(duration_s * 1e9)
@@ -396,6 +400,13 @@ class Launcher:
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"closed {index}", 10.0, "the recorder to close"
             )
+
+    def _stall_report(self, limit_s: float) -> str:
+        """Who stopped making progress: the roles (and the placements) idle for half the limit."""
+        b = self.board
+        idle = b.stalled(time.monotonic(), limit_s / 2)
+        what = ", ".join(f"{who} for {age:.0f} s" for who, age in idle) or "every role kept sending"
+        return f"placed {b.placed}/{b.to_place}; no progress from {what}"
 
     def _trial_complete(self, index: int) -> bool:
         try:

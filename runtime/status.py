@@ -37,12 +37,26 @@ class StatusBoard:
     prediction: str | None = None
     last_event: GameEvent | None = None
 
+    #: When each role last sent something new (its ``sent:*`` counters grew), and the game placed.
+    progress_at: dict[str, float] = field(default_factory=dict)
+    _sent: dict[str, int] = field(default_factory=dict)
+
     def update_status(self, msg: RoleStatus, now: float) -> None:
         self.status[msg.role] = msg
         self.seen_at[msg.role] = now
+        sent = sum(v for k, v in msg.counters.items() if k.startswith("sent:") and not k.endswith("/clock"))
+        if sent != self._sent.get(msg.role):
+            self._sent[msg.role], self.progress_at[msg.role] = sent, now
 
     def update_game(self, msg: GameState) -> None:
+        if msg.placed != self.placed:
+            self.progress_at["placements"] = time.monotonic()
         self.placed, self.to_place, self.highlight = msg.placed, msg.to_place, msg.highlight_id
+
+    def stalled(self, now: float, min_s: float) -> list[tuple[str, float]]:
+        """What has made no progress for ``min_s`` or more: (role or ``placements``, seconds)."""
+        ages = [(what, now - at) for what, at in self.progress_at.items() if now - at >= min_s]
+        return sorted(ages, key=lambda item: -item[1])
 
     def update_prediction(self, msg: IntentPrediction) -> None:
         best = max((c.probability for c in msg.candidates), default=0.0)

@@ -9,6 +9,7 @@ go into device-side tracks, exactly as the device processes would receive them.
 from __future__ import annotations
 
 import heapq
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -53,9 +54,12 @@ def play_trial(
     max_s: float = 900.0,
     keep_states: bool = False,
     lose: dict[str, int] | None = None,
+    state_delay_ns: int = 0,
 ) -> TrialRun:
-    """Play one trial; ``lose`` drops the first N handle commands of a kind (a flaky button)."""
+    """Play one trial; ``lose`` drops the first N handle commands of a kind (a flaky button);
+    ``state_delay_ns``: the participant sees each state that much later (a loaded machine)."""
     run = TrialRun(person)
+    seen: deque[GameState] = deque()
     to_lose = dict(lose or {})
     due: list[tuple[int, int, HandleCommand]] = []
 
@@ -87,7 +91,12 @@ def play_trial(
             run.states.append(state)
         if not run.block_types:
             run.block_types = {o.id: o.block_type for o in state.objects}
-        for c in participant.update(state, t):
+        seen.append(state)
+        while len(seen) > 1 and seen[1].t_ns <= t - state_delay_ns:
+            seen.popleft()
+        if seen[0].t_ns > t - state_delay_ns:
+            continue
+        for c in participant.update(seen[0], t):
             start = c.at_ns if isinstance(c, HandleCommand) else c.start_ns
             run.early_violations += start < t + LOOKAHEAD_NS
             if isinstance(c, GazeSegment):

@@ -250,3 +250,28 @@ def test_a_lost_trigger_pull_or_rotate_press_is_noticed_and_made_good() -> None:
     assert run.finished
     assert p.counters["failed_picks"] == 2
     assert p.counters["rotate_corrections"] >= 1
+
+
+def test_a_late_picture_of_the_game_is_not_taken_for_a_failed_pick() -> None:
+    """On a loaded machine the states arrive late: 0.8 s here, more than the 0.6 s after the
+    gripper closes that a pick is given to show. The trial completes, and no pick counts as failed."""
+    population = Population.named("default")
+    params = GameParams()
+    traits = population.draw(np.random.default_rng([4, 1]))
+    p = SimulatedParticipant(traits, 4, params.screen_width_mm, params.screen_height_mm)
+    run = play_trial(p, BlockCopyGame(params, seed=6), S, 4, state_delay_ns=800 * MS)
+    assert run.finished
+    assert p.counters["failed_picks"] == 0
+
+
+def test_a_plan_that_cannot_progress_is_given_up() -> None:
+    """A lost release leaves the piece in the gripper while the plan goes on to the next pick,
+    whose trigger waits for an open gripper that never comes: no progress, so after STALL_NS the
+    participant lets go and plans again from what the game shows."""
+    population = Population.named("default")
+    params = GameParams()
+    traits = population.draw(np.random.default_rng([3, 1]))
+    p = SimulatedParticipant(traits, 3, params.screen_width_mm, params.screen_height_mm)
+    run = play_trial(p, BlockCopyGame(params, seed=5), S, 3, lose={"trigger_up": 1}, max_s=600)
+    assert run.finished
+    assert p.counters["stall_replans"] >= 1
