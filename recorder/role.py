@@ -1,14 +1,17 @@
 """The recorder role: every data key of the session into one MCAP file per trial.
 
 The zenoh callback only queues ``(key, payload, receive time)``; a writer thread validates each
-payload against its stream's message type and writes it. Payloads on unknown keys or that fail
-validation are counted and logged, never written.
+payload against its stream's message type and writes it. Payloads on unknown keys, that fail
+validation, hold a value outside their bounds (``rejected_out_of_range``) or are stamped far ahead of
+the receive time (``rejected_future``) are counted and logged, never written; a message the file
+cannot hold is counted (``write_failed``) and skipped, and the file stays valid.
 """
 
 from __future__ import annotations
 
 import logging
 import queue
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,8 +19,16 @@ from pathlib import Path
 from recorder.recover import RecoveryError, is_finished, recover_in_place
 from runtime.bus import Bus
 from runtime.keys import STREAM_TYPES
-from runtime.messages import MAX_PAYLOAD_BYTES, MESSAGE_TYPES, MessageError, SessionControl, decode
-from runtime.recording import RecordingWriter, trial_file_name
+from runtime.messages import (
+    MAX_PAYLOAD_BYTES,
+    MESSAGE_TYPES,
+    MessageError,
+    OutOfRange,
+    SessionControl,
+    ahead_of_clock,
+    decode,
+)
+from runtime.recording import RecordingError, RecordingWriter, trial_file_name
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -114,23 +125,31 @@ class Recorder:
             log.info("closed %s: %d channels, %d gaps", self.writer.path, len(summary), gaps)
             self.writer = None
 
-    def write(self, key: str, payload: bytes, recv_ns: int) -> str | None:
-        """Validate and write one sample; return the fault kind if it was rejected."""
+    def write(self, key: str, payload: bytes, recv_ns: int) -> tuple[str, str] | None:
+        """Validate and write one sample; if it was not written, return the fault kind and why."""
         if not key.startswith(self.prefix):
-            return "foreign_key"
+            return "foreign_key", "not this session's"
         parts = key[len(self.prefix) :].split("/")
         type_name = STREAM_TYPES.get((parts[0], parts[1])) if len(parts) == 2 else None
         if type_name is None:
-            return "unknown_key"
+            return "unknown_key", "no stream of the protocol"
         if len(payload) > MAX_PAYLOAD_BYTES:
-            return "oversized"
+            return "oversized", f"{len(payload)} bytes"
         try:
             msg = decode(payload, MESSAGE_TYPES[type_name])
-        except MessageError:
-            return "malformed"
+        except OutOfRange as err:
+            return "out_of_range", str(err)
+        except MessageError as err:
+            return "malformed", str(err)
+        ahead = ahead_of_clock(msg, recv_ns)
+        if ahead is not None:
+            return "future", ahead
         if self.writer is None:
-            return "between_trials"
-        self.writer.write_raw(key, type_name, payload, recv_ns, msg)
+            return "between_trials", ""
+        try:
+            self.writer.write_raw(key, type_name, payload, recv_ns, msg)
+        except (RecordingError, struct.error, OverflowError) as err:  # the file stays valid
+            return "write_failed", str(err)
         return None
 
 
@@ -185,10 +204,14 @@ def drain(
             fault = recorder.write(key, payload, recv_ns)
             if fault is None:
                 meter.add(key)
-            elif fault == "between_trials":
-                bus.count("between_trials")
             else:
-                bus.fault(f"rejected_{fault}", f"recorder: rejected a {fault} sample on {key}")
+                kind, why = fault
+                if kind == "between_trials":
+                    bus.count(kind)
+                elif kind == "write_failed":
+                    bus.fault(kind, f"recorder: could not write a sample on {key}: {why}")
+                else:
+                    bus.fault(f"rejected_{kind}", f"recorder: rejected a {kind} sample on {key}: {why}")
             if time.monotonic() > deadline:  # back to the main loop: controls, stop, liveness
                 break
             item = inbox.get_nowait()
