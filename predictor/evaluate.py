@@ -59,6 +59,8 @@ class EvalConfig:
     restrict_svm: bool = False
     #: Worker processes for the folds (joblib's convention: -1 = one per core).
     n_jobs: int = -1
+    #: The folds go to worker processes only when a cross-validation has this many candidate rows.
+    parallel_min_rows: int = PARALLEL_MIN_ROWS
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.models if m not in MODELS]
@@ -66,6 +68,8 @@ class EvalConfig:
             raise EvaluationError(f"unknown models {unknown}, expected some of {list(MODELS)}")
         if not 0 <= self.max_prior_s <= 60:
             raise EvaluationError(f"max_prior_s {self.max_prior_s!r}, expected 0..60")
+        if self.parallel_min_rows < 0:
+            raise EvaluationError(f"parallel_min_rows {self.parallel_min_rows!r}, expected >= 0")
 
     @property
     def max_shift(self) -> int:
@@ -278,11 +282,15 @@ def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
     """:func:`_fold` for each job, in order, in one pool of worker processes when that pays."""
     if not jobs:
         return []
-    n_jobs = jobs[0][3].n_jobs
-    parallel = n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= PARALLEL_MIN_ROWS
+    config = jobs[0][3]
+    parallel = (
+        config.n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= config.parallel_min_rows
+    )
     if not parallel:
         return [_fold(*job, one_thread=False) for job in jobs]
-    pool = Parallel(n_jobs=min(worker_count(n_jobs), len(jobs)), backend="loky", batch_size=1)
+    workers = min(worker_count(config.n_jobs), len(jobs))
+    log.info("%d folds in %d worker processes", len(jobs), workers)
+    pool = Parallel(n_jobs=workers, backend="loky", batch_size=1)
     return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
 
 

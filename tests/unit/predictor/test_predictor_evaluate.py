@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +122,40 @@ def test_jobs_change_the_speed_not_the_numbers(study: Path, tmp_path: Path) -> N
                 b.pop("timing_s")
     assert one["protocols"] == every["protocols"] and one["dataset"] == every["dataset"]
     assert cli_main([*base, "--out", str(tmp_path / "none"), "--jobs", "0"]) == 2
+
+
+def without_timing(protocols: dict) -> dict:  # type: ignore[type-arg]
+    return {
+        p: {a: {k: v for k, v in block.items() if k != "timing_s"} for a, block in by_action.items()}
+        for p, by_action in protocols.items()
+    }
+
+
+def test_folds_in_worker_processes_give_the_in_process_numbers(
+    study: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The synthetic study is below PARALLEL_MIN_ROWS, so the threshold is lowered to reach the pool."""
+    ds = load_dataset([study])
+    serial = EvalConfig(FeatureParams(gap_fill="hold"), max_prior_s=0.1, n_jobs=1)
+    parallel = replace(serial, n_jobs=2, parallel_min_rows=0)
+    caplog.set_level(logging.INFO, logger="predictor.evaluate")
+    one = evaluate(ds, ("kfold5", "participant"), serial, ("hold", "zero"))
+    assert not [r for r in caplog.records if "worker processes" in r.getMessage()]
+    pooled = evaluate(ds, ("kfold5", "participant"), parallel, ("hold", "zero"))
+    assert [r.getMessage() for r in caplog.records if "worker processes" in r.getMessage()] == [
+        "26 folds in 2 worker processes"  # (5 + 3) x 2 actions + 5 x 2 for the zero fill
+    ]
+    assert without_timing(pooled.protocols) == without_timing(one.protocols)
+    assert pooled.gap_fill_comparison == one.gap_fill_comparison
+    # the profiles' scores come from float32 features, summed in another order when BLAS has one
+    # thread per worker: equal to float32 precision (5e-8 apart measured), their argmax the same
+    for action, profiles in one.examples.items():
+        assert pooled.examples[action].keys() == profiles.keys()
+        for episode, scores in profiles.items():
+            np.testing.assert_allclose(pooled.examples[action][episode], scores, rtol=0, atol=1e-6)
+            assert (pooled.examples[action][episode].argmax(axis=1) == scores.argmax(axis=1)).all()
+    with pytest.raises(EvaluationError, match="parallel_min_rows -1"):
+        replace(serial, parallel_min_rows=-1)
 
 
 def test_worker_count_follows_joblib() -> None:
