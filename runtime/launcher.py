@@ -20,11 +20,14 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import IO
+
+import zenoh
 
 from runtime import keys
 from runtime.bus import Bus, BusSettings, Publisher
@@ -289,10 +292,7 @@ class Launcher:
             self.spawn("router")
             security = client_security(self.config.bus.security, "launcher")
             settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting, security)
-            with (
-                Bus(settings, "launcher", self.clock, serve_clock=True) as bus,
-                StatusView(self.board, self.view_enabled),
-            ):
+            with self.connect(settings) as bus, StatusView(self.board, self.view_enabled):
                 self.control = bus.publisher_at(bus.keys.control, SessionControl)
                 self.session_events = bus.publisher(*keys.LAUNCHER_EVENTS, SessionEvent)
                 bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)
@@ -314,6 +314,8 @@ class Launcher:
                         self.failures.append(str(err))
                 finally:
                     self.stop_all(self.control)
+        except SessionFailed as err:  # the launcher's own bus never came up
+            self.failures.append(str(err))
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
@@ -323,6 +325,35 @@ class Launcher:
         completed = self.board.completed
         ok = completed == len(self.config.session.trials) and not self.failures
         return SessionResult(self.session_dir, recordings, completed, 0 if ok else 1, self.failures)
+
+    @contextmanager
+    def connect(self, settings: BusSettings) -> Iterator[Bus]:
+        """The launcher's bus, once the router it just started listens. A client session (a
+        secured bus) fails at once while nothing listens, so it is retried until
+        ``startup_timeout_s``; the error names the endpoint, or the router's exit and log."""
+        timeout_s = self.config.session.startup_timeout_s
+        deadline = time.monotonic() + timeout_s
+        router = self.procs["router"]
+        while True:
+            bus = Bus(settings, "launcher", self.clock, serve_clock=True)
+            try:
+                bus.__enter__()
+                break
+            except zenoh.ZError as err:
+                if router.popen.poll() is not None:
+                    raise SessionFailed(
+                        f"the router exited with code {router.popen.returncode} before it listened on"
+                        f" {self.endpoint}; last lines of {router.log_path}:\n{router.tail()}"
+                    ) from err
+                if time.monotonic() > deadline or self.interrupted.is_set():
+                    raise SessionFailed(
+                        f"could not connect to the router on {self.endpoint} within {timeout_s:.0f} s: {err}"
+                    ) from err
+                time.sleep(0.1)
+        try:
+            yield bus
+        finally:
+            bus.close()
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         self.interrupted.set()

@@ -7,13 +7,13 @@ the roles are real client sessions opened by :class:`Bus`. Certificates come fro
 from __future__ import annotations
 
 import shutil
-import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import zenoh
+from pki import make_pki
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
@@ -21,33 +21,9 @@ from runtime.config import SessionConfig, load_config_text
 from runtime.launcher import free_port
 from runtime.role import SessionInfo
 from runtime.router import router_config
-from runtime.security import PUBLISHERS, ClientSecurity, Credentials, client_security
+from runtime.security import ClientSecurity, Credentials, client_security
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI")
-
-SERVER_EXT = (
-    "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth\n"
-)
-
-
-def openssl(*args: str, cwd: Path) -> None:
-    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True)
-
-
-def make_pki(d: Path) -> None:
-    """A test CA and the router's certificate for localhost, as docs/deployment.md makes them."""
-    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=test CA",
-            "-keyout", "ca-key.pem", "-out", "ca.pem", cwd=d)  # fmt: skip
-    openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=localhost",
-            "-keyout", "router-key.pem", "-out", "router.csr", cwd=d)  # fmt: skip
-    (d / "router.ext").write_text(SERVER_EXT)
-    openssl("x509", "-req", "-in", "router.csr", "-CA", "ca.pem", "-CAkey", "ca-key.pem", "-CAcreateserial",
-            "-days", "1", "-extfile", "router.ext", "-out", "router.pem", cwd=d)  # fmt: skip
-    (d / "creds").mkdir()
-    users = {role: f"secret-{role}" for role in PUBLISHERS}
-    (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in users.items()))
-    for u, p in users.items():
-        (d / "creds" / f"{u}.cred").write_text(f"{u}:{p}\n")
 
 
 def secured_config(d: Path, port: int) -> SessionConfig:
