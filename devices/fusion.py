@@ -1,7 +1,10 @@
 """The fusion role: robot pose + gaze ray → gaze point and tip position on the screen.
 
 Every eye-tracker sample gives one ``fusion/gaze`` sample (same ``t_ns``), computed with the newest
-robot pose received; every pose gives one ``fusion/tip`` sample.
+robot pose received; every pose gives one ``fusion/tip`` sample. The bus has already rejected samples
+out of range or far ahead of the session clock; a pose whose orientation still cannot be made a
+rotation, and a result beyond :data:`~runtime.messages.MAX_ABS_MM` (a ray grazing the screen), give
+an invalid sample, never an exception or an absurd valid one.
 """
 
 from __future__ import annotations
@@ -17,9 +20,17 @@ from numpy.typing import NDArray
 from runtime import keys
 from runtime.bus import Bus, Publisher
 from runtime.config import robot_geometry, screen_geometry
-from runtime.geometry import Array, Pose, RobotGeometry, Screen, gaze_on_screen, tip_on_screen
+from runtime.geometry import (
+    Array,
+    GeometryError,
+    Pose,
+    RobotGeometry,
+    Screen,
+    gaze_on_screen,
+    tip_on_screen,
+)
 from runtime.geometry_many import intersect_many, matvec, quat_to_matrix_many, to_screen_mm_many
-from runtime.messages import GazeRay, RigidBodyPose, ScreenGaze, TipPosition
+from runtime.messages import MAX_ABS_MM, GazeRay, RigidBodyPose, ScreenGaze, TipPosition
 from runtime.role import RoleContext
 
 #: Poses kept to find the one at a gaze sample's time.
@@ -31,6 +42,21 @@ POSE_HISTORY = 512
 POSE_LAG_NS = 10_000_000
 #: Longest a gaze sample waits for that pose when the pose stream is late (real seconds).
 GAZE_HOLD_S = 0.5
+
+
+def body_pose(msg: RigidBodyPose) -> Pose | None:
+    """The pose a valid sample reports; None when invalid or its orientation is no rotation."""
+    if not msg.valid:
+        return None
+    try:
+        return Pose.from_quat(msg.position_m, msg.orientation_xyzw)
+    except GeometryError:
+        return None
+
+
+def bounded(*values_mm: float) -> bool:
+    """Whether every value is one a message can carry (finite, within ±MAX_ABS_MM)."""
+    return all(abs(v) <= MAX_ABS_MM for v in values_mm)  # False for NaN too
 
 
 class Fusion:
@@ -53,14 +79,14 @@ class Fusion:
         return self._poses[i - 1] if i > 0 else None
 
     def on_pose(self, msg: RigidBodyPose) -> TipPosition:
+        pose = body_pose(msg)
         if not self._times or msg.t_ns >= self._times[-1]:
             self._times.append(msg.t_ns)
-            self._poses.append(Pose.from_quat(msg.position_m, msg.orientation_xyzw) if msg.valid else None)
-        if not msg.valid:
-            self.pose = None
+            self._poses.append(pose)
+        self.pose = pose
+        tip = tip_on_screen(self.screen, self.robot, pose) if pose is not None else None
+        if tip is None or not bounded(*tip):
             return TipPosition(t_ns=msg.t_ns, x_mm=0.0, y_mm=0.0, z_mm=0.0, valid=False, source_seq=msg.seq)
-        self.pose = Pose.from_quat(msg.position_m, msg.orientation_xyzw)
-        tip = tip_on_screen(self.screen, self.robot, self.pose)
         return TipPosition(
             t_ns=msg.t_ns,
             x_mm=float(tip[0]),
@@ -75,6 +101,8 @@ class Fusion:
         pose = self.pose_at(msg.t_ns - POSE_LAG_NS)
         if msg.valid and msg.origin_mm is not None and msg.direction is not None and pose is not None:
             hit = gaze_on_screen(self.screen, self.robot, pose, msg.origin_mm, msg.direction)
+        if hit is not None and not bounded(hit[0][0], hit[0][1], hit[1]):
+            hit = None  # a ray that grazes the screen meets it a kilometre away: no gaze point
         if hit is None:
             return ScreenGaze(
                 t_ns=msg.t_ns, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=msg.seq
@@ -116,6 +144,7 @@ class Fusion:
         with np.errstate(invalid="ignore"):
             points, distance, hit = intersect_many(self.screen, origin_m, direction_w)
             x, y = points[:, 0], points[:, 1]
+            hit &= (np.abs(x) <= MAX_ABS_MM) & (np.abs(y) <= MAX_ABS_MM) & (np.abs(distance) <= MAX_ABS_MM)
             on = hit & (x >= 0.0) & (x <= self.screen.width_mm) & (y >= 0.0) & (y <= self.screen.height_mm)
         return points[:, :2], distance, hit, on
 
@@ -136,7 +165,9 @@ def main(ctx: RoleContext) -> int:
             except queue.Empty:
                 msg = None
             if isinstance(msg, RigidBodyPose):
-                tip_pub.publish(fusion.on_pose(msg))
+                tip = tip_pub.publish(fusion.on_pose(msg))
+                if msg.valid and not tip.valid:
+                    bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
             elif msg is not None:
                 held.append((time.monotonic(), msg))
             release_gaze(fusion, held, gaze_pub, bus)
