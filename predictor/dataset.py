@@ -45,6 +45,11 @@ GAZE_STREAM = "/fusion/gaze"
 STATE_STREAM = "/game/state"
 EVENTS_STREAM = "/game/events"
 DEFAULT_RATE_HZ = 75.0
+#: The longest a trial's gaze may span: the gaze grid is at most this long (270,000 rows at 75 Hz),
+#: whatever a file holds (one sample stamped 10^15 ns on asked for 559 GiB).
+MAX_TRIAL_S = 3600
+#: The most objects a trial's game states may show (a column of the distance matrix each).
+MAX_OBJECTS = 256
 
 
 @dataclass(frozen=True)
@@ -188,6 +193,8 @@ class _Streams:
     gaze: list[ScreenGaze] = field(default_factory=list)
     states: list[GameState] = field(default_factory=list)
     events: list[GameEvent] = field(default_factory=list)
+    #: The channel each stream was read from (by stream name), for errors that name a message.
+    topics: dict[str, str] = field(default_factory=dict)
 
 
 def _stream_topics(path: Path) -> list[str] | None:
@@ -211,8 +218,10 @@ def _read_streams(path: Path) -> _Streams:
         msg = rec.message
         if rec.key.endswith(GAZE_STREAM) and isinstance(msg, ScreenGaze):
             streams.gaze.append(msg)
+            streams.topics["gaze"] = rec.key
         elif rec.key.endswith(STATE_STREAM) and isinstance(msg, GameState):
             streams.states.append(msg)
+            streams.topics["states"] = rec.key
         elif rec.key.endswith(EVENTS_STREAM) and isinstance(msg, GameEvent):
             streams.events.append(msg)
     for name in ("gaze", "states", "events"):
@@ -224,7 +233,35 @@ def _read_streams(path: Path) -> _Streams:
     streams.gaze.sort(key=lambda m: m.t_ns)
     streams.states.sort(key=lambda m: m.t_ns)
     streams.events.sort(key=lambda m: (m.t_ns, m.seq))
+    _check_span(path, streams.topics["gaze"], streams.gaze)
+    _check_objects(path, streams.topics["states"], streams.states)
     return streams
+
+
+def _check_span(path: Path, topic: str, gaze: list[ScreenGaze]) -> None:
+    """A :class:`DatasetError` naming the gaze sample farthest from the others when the trial's
+    gaze (sorted by time) spans more than :data:`MAX_TRIAL_S`."""
+    first, last = gaze[0], gaze[-1]
+    if last.t_ns - first.t_ns <= MAX_TRIAL_S * 1_000_000_000:
+        return
+    median_ns = gaze[len(gaze) // 2].t_ns
+    odd = last if last.t_ns - median_ns >= median_ns - first.t_ns else first
+    raise DatasetError(
+        f"{path}: {topic} message {odd.seq} (t_ns {odd.t_ns}) lies {abs(odd.t_ns - median_ns) / 1e9:.0f} s "
+        f"from the trial's median gaze sample: a trial's gaze spans at most {MAX_TRIAL_S} s"
+    )
+
+
+def _check_objects(path: Path, topic: str, states: list[GameState]) -> None:
+    """A :class:`DatasetError` naming the state that brings the trial over :data:`MAX_OBJECTS`."""
+    seen: set[str] = set()
+    for state in states:
+        seen.update(o.id for o in state.objects)
+        if len(seen) > MAX_OBJECTS:
+            raise DatasetError(
+                f"{path}: {topic} message {state.seq}: {len(seen)} objects in the trial so far, "
+                f"more than the {MAX_OBJECTS} a trial may show"
+            )
 
 
 def _gaze_grid(gaze: list[ScreenGaze], rate_hz: float) -> tuple[NDArray[np.int64], FloatArray]:

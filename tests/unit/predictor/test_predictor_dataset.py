@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
+from sessions import blockcopy
 
 from predictor.candidates import PickContext, PlaceContext
 from predictor.episodes import load_dataset
@@ -60,11 +63,16 @@ def _state(t_ns: int, complete: set[int], held: int | None) -> GameState:
 
 
 def write_handmade(
-    path: Path, participant: str = "P1", practice: bool = False, gaze_from_ms: float = 0.0
+    path: Path,
+    participant: str = "P1",
+    practice: bool = False,
+    gaze_from_ms: float = 0.0,
+    extra: Sequence[tuple[str, object]] = (),
 ) -> None:
     """Gaze at stock/2 then pick it (1 s); look at cell/4 and place (2 s); pick stock/0, mismatch on
     cell/2, re-pick stock/0 and place on cell/0. A tracking gap at 0.5 s. ``gaze_from_ms``: the eye
-    tracker's first sample (the game's events and states start at 0 all the same)."""
+    tracker's first sample (the game's events and states start at 0 all the same). ``extra``:
+    ``(key, message)`` written as well, at the end."""
     keys = SessionKeys("s1")
     events = [
         (0, "trial_start", None, None),
@@ -127,6 +135,8 @@ def write_handmade(
             )
         for t, key, msg in sorted(msgs, key=lambda m: m[0]):
             w.write(key, msg, t)  # type: ignore[arg-type]
+        for key, msg in extra:
+            w.write(keys.data(*key.split("/")), msg, 7_300 * MS)  # type: ignore[arg-type]
 
 
 def _with_seq(s: GameState, seq: int) -> GameState:
@@ -197,3 +207,38 @@ def test_practice_trials_are_skipped_and_bad_files_rejected(tmp_path: Path) -> N
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file")
     with pytest.raises(DatasetError, match=r"junk\.mcap"):
         load_dataset([tmp_path / "junk.mcap"])
+
+
+FAR_GAZE = ScreenGaze(t_ns=10**13, seq=541, x_mm=1.0, y_mm=2.0, valid=True, on_screen=True)  # 2.8 h on
+
+
+def test_a_gaze_sample_far_from_the_trial_is_named_not_allocated_for(tmp_path: Path) -> None:
+    write_handmade(tmp_path / "a.mcap", extra=[("fusion/gaze", FAR_GAZE)])
+    with pytest.raises(DatasetError, match=r"a\.mcap: bc/s1/fusion/gaze message 541 \(t_ns 10000000000000\)"):
+        load_dataset([tmp_path])
+
+
+def test_a_state_with_too_many_objects_is_named(tmp_path: Path) -> None:
+    cell = GameObject(id="o", kind="cell", block_type=0, orientation=0, x_mm=1, y_mm=1, size_mm=1)
+    crowded = msgspec.structs.replace(
+        _state(7_300 * MS, set(), None),
+        seq=900,
+        objects=[msgspec.structs.replace(cell, id=f"o/{i}") for i in range(300)],
+    )
+    write_handmade(tmp_path / "a.mcap", extra=[("game/state", crowded)])
+    with pytest.raises(DatasetError, match=r"a\.mcap: bc/s1/game/state message 900: 312 objects"):
+        load_dataset([tmp_path])
+
+
+def test_a_value_out_of_range_in_a_file_is_named(tmp_path: Path) -> None:
+    absurd = msgspec.structs.replace(FAR_GAZE, t_ns=7_250 * MS, x_mm=1e308)  # written by older code
+    write_handmade(tmp_path / "a.mcap", extra=[("fusion/gaze", absurd)])
+    with pytest.raises(DatasetError, match=r"a\.mcap: bc/s1/fusion/gaze message 541: .*<= 1000000"):
+        load_dataset([tmp_path])
+
+
+def test_evaluate_names_the_message_and_exits_2(tmp_path: Path) -> None:
+    write_handmade(tmp_path / "a.mcap", extra=[("fusion/gaze", FAR_GAZE)])
+    done = blockcopy("evaluate", str(tmp_path), "--out", str(tmp_path / "out"), timeout=120)
+    assert done.returncode == 2, done.stderr[-2000:]
+    assert "fusion/gaze message 541" in done.stderr
