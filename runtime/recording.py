@@ -44,6 +44,10 @@ SUMMARY_METADATA = "blockcopy.summary"
 CONFIG_ATTACHMENT = "config.yaml"
 FLUSH_INTERVAL_NS = 200_000_000  # < 250 ms: what a crash may lose at most
 U64_MAX = 2**64 - 1  # MCAP's times
+#: The largest chunk a reader decompresses. Ours hold 256 KiB (a batch simulation's 4 MiB) plus at
+#: most one message of MAX_PAYLOAD_BYTES; a file claiming more is damaged, and must not make the
+#: reader allocate what it claims.
+MAX_CHUNK_BYTES = 64 << 20
 
 
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
@@ -244,8 +248,10 @@ def read_messages(
     with open(path, "rb") as f:
         try:
             reader = make_reader(f)
-            summary = None if log_time_order else reader.get_summary()
-            if summary is not None and summary.chunk_indexes:
+            summary = reader.get_summary()
+            if summary is not None:
+                _check_chunk_sizes(summary)
+            if not log_time_order and summary is not None and summary.chunk_indexes:
                 records = _file_order(f, summary, wanted)
             else:
                 records = (
@@ -265,8 +271,10 @@ def read_messages(
                 except MessageError as err:
                     raise RecordingError(f"{path}: {topic} message {sequence}: {err}") from err
                 yield RecordedMessage(topic, msg, log_time, publish_time, sequence)
-        except RecordingError:
-            raise
+        except RecordingError as err:
+            if str(err).startswith(f"{path}: "):
+                raise
+            raise RecordingError(f"{path}: {err}") from err  # the chunk walker's, which has no path
         except Exception as err:  # the mcap reader raises many types on corrupt input
             raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
 
@@ -276,6 +284,20 @@ _CHUNK_HEADER = struct.Struct("<BQQQQII")
 _RECORD_HEADER = struct.Struct("<BQ")  # opcode, record length
 _MESSAGE_FIELDS = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
 _U64 = struct.Struct("<Q")
+
+
+def _check_chunk_sizes(summary: Summary) -> None:
+    """A :class:`RecordingError` for a chunk the summary says exceeds :data:`MAX_CHUNK_BYTES`."""
+    for index in summary.chunk_indexes:
+        _check_chunk_size(index.chunk_start_offset, index.uncompressed_size, index.chunk_length)
+
+
+def _check_chunk_size(offset: int, uncompressed: int, compressed: int) -> None:
+    if max(uncompressed, compressed) > MAX_CHUNK_BYTES:
+        raise RecordingError(
+            f"chunk at byte {offset} claims {uncompressed} bytes ({compressed} compressed): "
+            f"a reader takes chunks of at most {MAX_CHUNK_BYTES} bytes"
+        )
 
 
 def _file_order(
@@ -300,6 +322,7 @@ def _file_order(
         opcode, _, _, _, size, _, n_name = _CHUNK_HEADER.unpack_from(raw)
         if opcode != Opcode.CHUNK:
             raise RecordingError(f"chunk index points at record opcode {opcode:#x}, not a chunk")
+        _check_chunk_size(index.chunk_start_offset, size, index.chunk_length)
         at = _CHUNK_HEADER.size
         compression = raw[at : at + n_name].decode()
         (n_data,) = _U64.unpack_from(raw, at + n_name)

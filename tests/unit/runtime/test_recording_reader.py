@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import msgspec
 import pytest
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from samples import SAMPLES
@@ -88,3 +90,41 @@ def test_a_damaged_chunk_is_a_recording_error(tmp_path: Path) -> None:
     path.write_bytes(bytes(data))
     with pytest.raises(RecordingError, match=r"r\.mcap"):
         list(read_messages(path, log_time_order=False))
+
+
+def _claim_chunk_size(path: Path, in_header: bool, in_index: bool, size: int) -> None:
+    """Make the file's first chunk claim ``size`` bytes uncompressed, in its header and/or its index."""
+    data = bytearray(path.read_bytes())
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    first = min(c.chunk_start_offset for c in summary.chunk_indexes)
+    if in_header:  # opcode, record length, start time, end time, then the uncompressed size
+        data[first + 25 : first + 33] = struct.pack("<Q", size)
+    if in_index:  # the summary's chunk index records end with the uncompressed size
+        footer = len(data) - 8 - 29  # magic; footer: opcode, length, summary start, offset start, crc
+        (summary_start,) = struct.unpack_from("<Q", data, footer + 9)
+        data[footer + 25 : footer + 29] = bytes(4)  # no summary crc to check
+        pos = summary_start
+        while data[pos] != Opcode.FOOTER:
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            if data[pos] == Opcode.CHUNK_INDEX and struct.unpack_from("<Q", data, pos + 25)[0] == first:
+                data[pos + 9 + length - 8 : pos + 9 + length] = struct.pack("<Q", size)
+            pos += 9 + length
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize(
+    ("in_header", "in_index", "log_time_order"),
+    [(True, False, False), (True, True, False), (True, True, True), (False, True, True)],
+)
+def test_a_chunk_claiming_a_terabyte_is_refused_not_allocated(
+    tmp_path: Path, in_header: bool, in_index: bool, log_time_order: bool
+) -> None:
+    """(The mcap library, which reads in log-time order, trusts a chunk's header when its index is
+    right: only the index is checked there.)"""
+    path = tmp_path / "r.mcap"
+    _record(path, 500)
+    _claim_chunk_size(path, in_header, in_index, 1 << 40)
+    with pytest.raises(RecordingError, match=r"r\.mcap: chunk at byte \d+ claims 1099511627776 bytes"):
+        list(read_messages(path, log_time_order=log_time_order))
