@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -13,12 +14,15 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from runtime.geometry import Pose, RobotGeometry, Screen
+from runtime.config_checks import check_bus, check_security_files
+from runtime.endpoints import connect_problem, listen_problem
+from runtime.geometry import GeometryError, Pose, RobotGeometry, Screen, quat_to_matrix
 from runtime.schema import (
     ConfigError,
     Located,
     build_dataclass,
     located_from_plain,
+    located_to_plain,
     parse_yaml,
     to_plain,
 )
@@ -30,6 +34,8 @@ Quat = tuple[float, float, float, float]
 ROLE_NAMES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant", "predictor")
 #: Default roles when a config has no ``roles:`` section (the predictor is opt-in).
 DEFAULT_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant")
+#: Bytes a config file may have (the shipped ones have under 2 kB).
+MAX_CONFIG_BYTES = 1 << 20
 
 OPTITRACK_BACKENDS = ("simulated", "natnet", "mouse", "replay")
 EYETRACKER_BACKENDS = ("simulated", "tobii", "mouse", "replay")
@@ -68,15 +74,21 @@ class SessionSection:
     output_dir: str = field(default="recordings", metadata=doc("where recordings go (relative to cwd)"))
     time_scale: float = field(default=1.0, metadata=doc("run N times faster than real time", gt=0, le=100))
     duration_s: float | None = field(
-        default=None, metadata=doc("session length in session seconds, for sessions without a game", gt=0)
+        default=None,
+        metadata=doc("session length in session seconds, for sessions without a game", gt=0, le=86400),
     )
-    trials: list[TrialConfig] = field(default_factory=default_trials, metadata=doc("trials in order"))
-    startup_timeout_s: float = field(default=30.0, metadata=doc("real seconds to wait for every role", gt=0))
+    trials: list[TrialConfig] = field(
+        default_factory=default_trials, metadata=doc("trials in order", min_items=1)
+    )
+    startup_timeout_s: float = field(
+        default=30.0, metadata=doc("real seconds to wait for every role", gt=0, le=3600)
+    )
     hang_timeout_s: float = field(
-        default=1.0, metadata=doc("real seconds without a heartbeat before a role counts as hung", gt=0)
+        default=1.0,
+        metadata=doc("real seconds without a heartbeat before a role counts as hung", gt=0, le=3600),
     )
     trial_timeout_s: float = field(
-        default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0)
+        default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0, le=86400)
     )
 
     def __post_init__(self) -> None:
@@ -96,13 +108,58 @@ class SessionSection:
             raise ValueError(f"trial names must be unique, got {names}")
 
 
+_NONZERO = "length 1e-6 to 1e6"
+
+
+def _direction_problem(v: Vec3) -> str | None:
+    if 1e-6 <= float(np.linalg.norm(v)) <= 1e6:  # beyond 1e154 the length itself overflows
+        return None
+    return f"got {list(v)}: a direction of length {float(np.linalg.norm(v)):.3g}; allowed: length 1e-6 to 1e6"
+
+
+def _within(limit: float, unit: str) -> Callable[[Vec3], str | None]:
+    """A position's ``check``: every coordinate within ±``limit`` (a lab, not a planet)."""
+
+    def problem(v: Vec3) -> str | None:
+        if all(abs(c) <= limit for c in v):
+            return None
+        return f"got {list(v)}; allowed: coordinates within ±{limit:g} {unit}"
+
+    return problem
+
+
+def _rotation_problem(q: Quat) -> str | None:
+    try:
+        quat_to_matrix(q)
+    except GeometryError:
+        return f"got {list(q)}: no rotation; allowed: a non-zero quaternion (x, y, z, w)"
+    return None
+
+
 @dataclass(frozen=True)
 class ScreenPose:
     origin_m: Vec3 = field(
-        default=(-0.4428, 1.4, 0.0), metadata=doc("top-left corner of the active area in the mocap frame")
+        default=(-0.4428, 1.4, 0.0),
+        metadata=doc(
+            "top-left corner of the active area in the mocap frame",
+            check=_within(1000, "m"),
+            allowed="within ±1000",
+        ),
     )
-    x_axis: Vec3 = field(default=(1.0, 0.0, 0.0), metadata=doc("screen right, in the mocap frame"))
-    y_axis: Vec3 = field(default=(0.0, -1.0, 0.0), metadata=doc("screen down, in the mocap frame"))
+    x_axis: Vec3 = field(
+        default=(1.0, 0.0, 0.0),
+        metadata=doc("screen right, in the mocap frame", check=_direction_problem, allowed=_NONZERO),
+    )
+    y_axis: Vec3 = field(
+        default=(0.0, -1.0, 0.0),
+        metadata=doc("screen down, in the mocap frame", check=_direction_problem, allowed=_NONZERO),
+    )
+
+    def __post_init__(self) -> None:
+        try:  # fusion builds the same screen: fail here, not 7 s into a session
+            Screen.build(1.0, 1.0, self.origin_m, self.x_axis, self.y_axis)
+        except GeometryError as err:
+            raise ValueError(f"{err}; allowed: x_axis and y_axis at an angle") from err
 
 
 @dataclass(frozen=True)
@@ -116,12 +173,23 @@ class ScreenSection:
 
 @dataclass(frozen=True)
 class RobotSection:
-    tip_m: Vec3 = field(default=(0.0, 0.0, -0.18), metadata=doc("tip in the robot body frame (m)"))
+    tip_m: Vec3 = field(
+        default=(0.0, 0.0, -0.18),
+        metadata=doc("tip in the robot body frame (m)", check=_within(10, "m"), allowed="within ±10"),
+    )
     tracker_position_m: Vec3 = field(
-        default=(0.0, 0.06, -0.05), metadata=doc("eye tracker origin in the body frame (m)")
+        default=(0.0, 0.06, -0.05),
+        metadata=doc(
+            "eye tracker origin in the body frame (m)", check=_within(10, "m"), allowed="within ±10"
+        ),
     )
     tracker_orientation_xyzw: Quat = field(
-        default=(0.0, 1.0, 0.0, 0.0), metadata=doc("eye tracker frame in the body frame (faces the user)")
+        default=(0.0, 1.0, 0.0, 0.0),
+        metadata=doc(
+            "eye tracker frame in the body frame (faces the user)",
+            check=_rotation_problem,
+            allowed="not all zero",
+        ),
     )
 
 
@@ -167,7 +235,7 @@ class NatNetSection:
     multicast_group: str = field(default="239.255.42.99", metadata=doc("multicast group"))
     interface: str = field(default="0.0.0.0", metadata=doc("local interface address"))
     local_address: str = field(default="127.0.0.1", metadata=doc("local address for unicast"))
-    keepalive_s: float = field(default=1.0, metadata=doc("unicast keep-alive period (real s)", gt=0))
+    keepalive_s: float = field(default=1.0, metadata=doc("unicast keep-alive period (real s)", gt=0, le=60))
 
 
 @dataclass(frozen=True)
@@ -240,7 +308,12 @@ class ParticipantRole(Supervision):
     profile: str = field(default="default", metadata=doc("behaviour profile name or YAML path"))
     seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0))
     eye_position_mm: Vec3 = field(
-        default=(442.8, 300.0, 650.0), metadata=doc("the eyes in screen mm (z: distance from the screen)")
+        default=(442.8, 300.0, 650.0),
+        metadata=doc(
+            "the eyes in screen mm (z: distance from the screen)",
+            check=_within(1e5, "mm"),
+            allowed="within ±1e5",
+        ),
     )
 
 
@@ -296,9 +369,19 @@ def default_roles() -> RolesSection:
 @dataclass(frozen=True)
 class BusSection:
     listen: str = field(
-        default="tcp/127.0.0.1:0", metadata=doc("the session router's endpoint (port 0: a free port)")
+        default="tcp/127.0.0.1:0",
+        metadata=doc(
+            "the session router's endpoint (port 0: a free port)",
+            check=listen_problem,
+            allowed="`tcp/` or `tls/` host:port",
+        ),
     )
-    connect: list[str] = field(default_factory=list, metadata=doc("more endpoints to connect to"))
+    connect: list[str] = field(
+        default_factory=list,
+        metadata=doc(
+            "more endpoints to connect to", check=connect_problem, allowed="`tcp/` or `tls/` host:port"
+        ),
+    )
     multicast_scouting: bool = field(default=False, metadata=doc("zenoh multicast discovery"))
     security: SecuritySection | None = field(
         default=None, metadata=doc("TLS, authentication and access control (docs/deployment.md)")
@@ -335,9 +418,9 @@ def _apply_override(tree: Located, override: str) -> None:
         raise ConfigError("--set", None, override, "expected path.to.key=value")
     path, raw = override.split("=", 1)
     try:
-        value = yaml.safe_load(raw) if raw else ""
-    except yaml.YAMLError as err:
-        raise ConfigError("--set", None, path, f"value {raw!r} is not valid YAML") from err
+        value = located_to_plain(parse_yaml(raw, "--set")) if raw.strip() else raw
+    except ConfigError as err:
+        raise ConfigError("--set", None, path, f"value {raw[:80]!r}: {err.problem}") from err
     parts = path.split(".")
     node = tree
     for i, part in enumerate(parts[:-1]):
@@ -352,6 +435,12 @@ def _apply_override(tree: Located, override: str) -> None:
 
 
 def load_config_text(text: str, source: str, overrides: list[str] | tuple[str, ...] = ()) -> SessionConfig:
+    """Validate a session config's YAML text; raise :class:`ConfigError` (one line) on any fault."""
+    return _load(text, source, overrides)[0]
+
+
+def _load(text: str, source: str, overrides: list[str] | tuple[str, ...]) -> tuple[SessionConfig, Located]:
+    """The config and the located tree it was built from (for checks that name a key's line)."""
     tree = parse_yaml(text, source)
     if not isinstance(tree.value, dict):
         raise ConfigError(source, tree.line, "", "the config must be a mapping of sections")
@@ -365,22 +454,56 @@ def load_config_text(text: str, source: str, overrides: list[str] | tuple[str, .
     for ov in overrides:
         _apply_override(tree, ov)
     config = build_dataclass(SessionConfig, tree.value, source, "", tree.line)
-    return replace(config, source=source)
+    check_bus(config.bus.listen, config.bus.connect, config.bus.security, tree, source)
+    return replace(config, source=source), tree
+
+
+def local_roles(config: SessionConfig) -> list[str]:
+    """The processes ``blockcopy run`` starts on this host that join the bus: the launcher and every
+    enabled role not left to another PC (``launch: remote``)."""
+    roles = config.roles
+    return ["launcher", *(r for r in roles.enabled() if roles.supervision(r).launch == "local")]
+
+
+def read_config_file(path: Path) -> str:
+    """A config file's text: at most :data:`MAX_CONFIG_BYTES`, UTF-8 (a bad byte names its line)."""
+    try:
+        with path.open("rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)
+    except OSError as err:
+        raise ConfigError(str(path), None, "", f"cannot read ({err.strerror})") from err
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(str(path), None, "", f"more than {MAX_CONFIG_BYTES} bytes; allowed: at most 1 MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise ConfigError(
+            str(path),
+            line,
+            "",
+            f"byte {data[err.start]:#04x} is not UTF-8 text; allowed: UTF-8 (comments too)",
+        ) from err
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> SessionConfig:
-    """Load and validate a session config file; raise :class:`ConfigError` (one line) on any fault."""
+    """Load and validate a session config file for ``blockcopy run`` on this host; raise
+    :class:`ConfigError` (one line) on any fault, the security files it names included."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as err:
-        raise ConfigError(str(p), None, "", f"cannot read ({err.strerror})") from err
-    return load_config_text(text, str(p), overrides)
+    config, tree = _load(read_config_file(p), str(p), overrides)
+    check_security_files(config.bus.security, local_roles(config), tree, str(p))
+    return config
 
 
 def load_config_json(text: str) -> SessionConfig:
     """A resolved config as the launcher hands it to roles (JSON of ``to_plain``)."""
-    return build_dataclass(SessionConfig, located_from_plain(json.loads(text)).value, "<resolved>", "", None)
+    try:
+        tree = located_from_plain(json.loads(text))
+    except (ValueError, RecursionError) as err:  # RecursionError: nested deeper than Python's stack
+        raise ConfigError("<resolved>", None, "", f"not a resolved config ({type(err).__name__})") from err
+    if not isinstance(tree.value, dict):
+        raise ConfigError("<resolved>", None, "", f"got {type(tree.value).__name__}; expected a mapping")
+    return build_dataclass(SessionConfig, tree.value, "<resolved>", "", None)
 
 
 def screen_geometry(config: SessionConfig) -> Screen:

@@ -47,6 +47,10 @@ def _bounds(meta: typing.Mapping[str, Any]) -> str:
     parts = [f"{op} {meta[k]}" for k, op in (("gt", ">"), ("ge", ">="), ("le", "<=")) if k in meta]
     if "choices" in meta:
         parts.append("one of " + ", ".join(f"`{c}`" for c in meta["choices"]))
+    if "min_items" in meta:
+        parts.append(f"at least {meta['min_items']}")
+    if "allowed" in meta:
+        parts.append(meta["allowed"])
     return "; ".join(parts)
 
 

@@ -76,6 +76,82 @@ BAD = [
     ("session: [1, 2\n", "bad.yaml:2: <top>: not valid YAML"),
     ("session: !!python/object:os.system {}\n", "bad.yaml:1: session: YAML tag"),
     ("game:\n  show_prediction: 1\n", "bad.yaml:2: game.show_prediction: got 1; expected true or false"),
+    # numbers that are not finite, geometry without a direction, a session of no trials (issue 13)
+    ("session:\n  time_scale: .nan\n", "bad.yaml:2: session.time_scale: got nan; allowed: a finite number"),
+    (
+        "session:\n  hang_timeout_s: .inf\n",
+        "bad.yaml:2: session.hang_timeout_s: got inf; allowed: a finite number",
+    ),
+    (
+        "session:\n  trial_timeout_s: 1.0e+400\n",
+        "bad.yaml:2: session.trial_timeout_s: got inf; allowed: a finite",
+    ),
+    (
+        "session:\n  startup_timeout_s: 1.0e+9\n",
+        "bad.yaml:2: session.startup_timeout_s: got 1000000000.0; allowed: > 0",
+    ),
+    ("robot:\n  tip_m: [0, .nan, 0]\n", "bad.yaml:2: robot.tip_m[1]: got nan; allowed: a finite number"),
+    ("session:\n  trials: []\n", "bad.yaml:2: session.trials: got 0 items; allowed: at least 1"),
+    (
+        "screen:\n  pose:\n    x_axis: [0, 0, 0]\n",
+        "bad.yaml:3: screen.pose.x_axis: got [0.0, 0.0, 0.0]: a direction of length 0; allowed: length 1e-6",
+    ),
+    ("screen:\n  pose:\n    y_axis: [2, 0, 0]\n", "bad.yaml:3: screen.pose: screen axes (1.0, 0.0, 0.0) and"),
+    (
+        "robot:\n  tracker_orientation_xyzw: [0, 0, 0, 0]\n",
+        "bad.yaml:2: robot.tracker_orientation_xyzw: got [0.0, 0.0, 0.0, 0.0]: no rotation;"
+        " allowed: a non-zero",
+    ),
+    (
+        "session:\n  trials:\n    - {name: a, seed: 99999999999999999999}\n",
+        "bad.yaml:3: session.trials[0].seed: got 99999999999999999999; allowed: an integer from -2**63",
+    ),
+    (
+        "session:\n  trials:\n    - {name: a, seed: !!int x}\n",
+        "bad.yaml:3: session.trials[0].seed: got 'x': not a readable int",
+    ),
+    # endpoints, and TLS exactly with tls/ endpoints
+    (
+        "bus:\n  listen: tcp/127.0.0.1:70000\n",
+        "bad.yaml:2: bus.listen: got 'tcp/127.0.0.1:70000': port '70000' is not 0-65535;"
+        " allowed: tcp/<host>:<port>",
+    ),
+    (
+        "bus:\n  listen: zmq/127.0.0.1:7447\n",
+        "bad.yaml:2: bus.listen: got 'zmq/127.0.0.1:7447': protocol 'zmq'",
+    ),
+    (
+        "bus:\n  listen: tcp/:7447\n",
+        "bad.yaml:2: bus.listen: got 'tcp/:7447': host ':7447' is not an address",
+    ),
+    ("bus:\n  listen: 7447\n", "bad.yaml:2: bus.listen: got 7447; expected a string"),
+    (
+        "bus:\n  connect: [tcp/10.0.0.2:0]\n",
+        "bad.yaml:2: bus.connect: [0]: got 'tcp/10.0.0.2:0': port '0' is not 1-65535",
+    ),
+    (
+        "bus:\n  listen: tcp/127.0.0.1:0\n  security:\n    tls: {ca: ca.pem, cert: r.pem, key: k.pem}\n",
+        "bad.yaml:2: bus.listen: got 'tcp/127.0.0.1:0' with bus.security.tls:"
+        " the session would run in plain TCP; allowed: tls/<host>:<port>",
+    ),
+    (
+        "bus:\n  listen: tls/127.0.0.1:0\n",
+        "bad.yaml:2: bus.listen: got 'tls/127.0.0.1:0' without bus.security.tls",
+    ),
+    (
+        "bus:\n  listen: tls/h:1\n  connect: [tcp/h:2]\n"
+        "  security:\n    tls: {ca: ca.pem, cert: r.pem, key: k.pem}\n",
+        "bad.yaml:3: bus.connect[0]: got 'tcp/h:2'; allowed: tls/<host>:<port>, as bus.listen",
+    ),
+    # YAML that composes to too much, or cannot be composed at all
+    ("a: &x 1\nb: *x\nc: &x 2\n", "bad.yaml:3: <top>: anchor &x given twice; allowed: each anchor once"),
+    ("session: &s\n  study: *s\n", "bad.yaml:2: <top>: alias *s is inside its own anchor; allowed: an alias"),
+    (
+        "session: {study: " + "[" * 40 + "]" * 40 + "}\n",
+        "bad.yaml:1: <top>: nested 33 levels deep; allowed: at most 32",
+    ),
+    ('session:\n  study: "a\x00b"\n', "bad.yaml:2: <top>: character U+0000 is not allowed in YAML"),
+    ("session: {}\n---\nsession: {}\n", "bad.yaml:2: <top>: more than one document; allowed: one document"),
 ]
 
 
