@@ -141,7 +141,7 @@ class Recorder:
             return "out_of_range", str(err)
         except MessageError as err:
             return "malformed", str(err)
-        ahead = ahead_of_clock(msg, recv_ns)
+        ahead = ahead_of_clock(msg, recv_ns, self.ctx.info.time_scale)
         if ahead is not None:
             return "future", ahead
         if self.writer is None:

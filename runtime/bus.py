@@ -312,7 +312,7 @@ class Bus:
                 kind = "rejected_out_of_range" if isinstance(err, OutOfRange) else "rejected"
                 self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {sample.key_expr}: {err}")
                 return
-            ahead = ahead_of_clock(msg, self.clock.now_ns())
+            ahead = ahead_of_clock(msg, self.clock.now_ns(), self.clock.time_scale)
             if ahead is not None:
                 self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {sample.key_expr}: {ahead}")
                 return

@@ -48,9 +48,10 @@ MAX_ABS_UNITLESS = 1e3
 #: ... whose vector, in a valid sample, is at least this long (a shorter one has no direction).
 MIN_NORM = 1e-6
 #: A sample stamped more than this ahead of the receiving role's session clock is rejected
-#: (:func:`ahead_of_clock`). Synchronised clocks agree to a fraction of a millisecond
-#: (:mod:`runtime.clocksync`); five seconds of session time is a wide margin, and a sample from
-#: days ahead would otherwise stay the "newest" for the rest of the trial.
+#: (:func:`ahead_of_clock`), at ``time_scale`` N more than N times this: what it allows for is
+#: clocks that disagree, which they do in real time. Synchronised clocks agree to a fraction of a
+#: millisecond (:mod:`runtime.clocksync`), so five seconds is a wide margin; a sample from days
+#: ahead would otherwise stay the "newest" for the rest of the trial.
 MAX_AHEAD_NS = 5_000_000_000
 
 Seq: TypeAlias = Annotated[int, msgspec.Meta(ge=0, le=SEQ_MAX)]
@@ -455,15 +456,16 @@ def decode(payload: bytes | bytearray | memoryview, cls: type[M]) -> M:
     return result
 
 
-def ahead_of_clock(msg: Message, now_ns: int) -> str | None:
+def ahead_of_clock(msg: Message, now_ns: int, time_scale: float = 1.0) -> str | None:
     """Why ``msg`` is stamped too far ahead of a session clock reading ``now_ns`` to be taken
-    (more than :data:`MAX_AHEAD_NS`), or None. Every subscriber checks it on receipt."""
-    ahead_ns = msg.t_ns - now_ns
-    if ahead_ns <= MAX_AHEAD_NS:
+    (more than :data:`MAX_AHEAD_NS`, times ``time_scale`` if above 1), or None. Every subscriber
+    checks it on receipt."""
+    ahead_ns, limit_ns = msg.t_ns - now_ns, MAX_AHEAD_NS * max(1.0, time_scale)
+    if ahead_ns <= limit_ns:
         return None
     return (
         f"{type(msg).__name__} seq {msg.seq}: t_ns {msg.t_ns} is {ahead_ns / 1e9:.4g} s ahead of the "
-        f"session clock ({now_ns}); at most {MAX_AHEAD_NS / 1e9:g} s is allowed"
+        f"session clock ({now_ns}); at most {limit_ns / 1e9:g} s is allowed"
     )
 
 

@@ -157,3 +157,11 @@ def test_out_of_range_is_told_apart_from_malformed(cls: type[m.Message], changes
     with pytest.raises(m.MessageError) as info:
         m.decode(msgspec.json.encode(raw), cls)
     assert not isinstance(info.value, m.OutOfRange)
+
+
+def test_how_far_ahead_a_sample_may_be_scales_with_the_session() -> None:
+    gaze = sample_message(m.ScreenGaze)
+    at = [msgspec.structs.replace(gaze, t_ns=10**9 + ahead) for ahead in (4 * 10**9, 6 * 10**9, 10**15)]
+    assert [m.ahead_of_clock(g, 10**9) is None for g in at] == [True, False, False]
+    # at 10x, clocks 0.6 s apart (real time) put a sample 6 s of session time ahead
+    assert [m.ahead_of_clock(g, 10**9, time_scale=10) is None for g in at] == [True, True, False]
