@@ -92,6 +92,8 @@ def read_trial(path: Path) -> TrialRecord:
                         trial.predictions[action].append(rec)
     except RecordingError as err:
         raise ReportError(str(err)) from err
+    except OSError as err:  # missing, a directory, unreadable
+        raise ReportError(f"{path}: cannot read ({err.strerror})") from err
     if not any(trial.predictions.values()):
         raise ReportError(
             f"{path}: no online predictions (no channel ending in {' or '.join(INTENT_STREAMS.values())}):"

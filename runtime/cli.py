@@ -211,8 +211,18 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--out", type=Path, help="record the replay under this directory")
     replay.add_argument("--session-id", help="the replay session's id (default: generated)")
     replay.add_argument("--connect", nargs="+", help="more zenoh endpoints to connect to")
+    replay.add_argument("--screenshot", type=Path, help="write a PNG of the game's last frame here")
     replay.set_defaults(
-        func=lazy("devices.replay", "replay_main", "file", "speed", "session_id", "connect", out_dir="out")
+        func=lazy(
+            "devices.replay",
+            "replay_main",
+            "file",
+            "speed",
+            "session_id",
+            "connect",
+            "screenshot",
+            out_dir="out",
+        )
     )
 
     calibrate = sub.add_parser("calibrate", help="tip and screen calibration from a recording")
