@@ -45,6 +45,8 @@ log = logging.getLogger(__name__)
 
 M = TypeVar("M", bound=Message)
 HEARTBEAT_S = 0.2
+#: How long a session waits for the router to accept it before ``zenoh.open`` fails.
+CONNECT_TIMEOUT_MS = 10_000
 #: How far back a heartbeat thread's lateness (``RoleStatus.beat_lag_ms``) is remembered.
 BEAT_LAG_WINDOW_S = 10.0
 
@@ -68,14 +70,21 @@ class BusSettings:
     session_id: str
     connect: tuple[str, ...]
     multicast_scouting: bool = False
-    #: On a secured bus the role is a zenoh client of the router (see :mod:`runtime.security`).
+    #: TLS and credentials on a secured bus (see :mod:`runtime.security`).
     security: ClientSecurity | None = None
 
     def zenoh_config(self) -> zenoh.Config:
-        if self.security is None:
-            return zenoh_config("peer", ["tcp/127.0.0.1:0"], list(self.connect), self.multicast_scouting)
+        """A client session of the session's router: every sample takes one path, role →
+        router → role. Peers would also link to each other directly as gossip finds them, so a
+        sample's route could change while a trial runs; a loaded peer-mode run lost ten game
+        states in the middle of one of 30 trials. On a secured bus the router is also the access
+        control."""
         conf = zenoh_config("client", [], list(self.connect), self.multicast_scouting)
-        self.security.apply(conf)
+        # a role may start before the router listens (a test, a remote PC): wait for it, bounded
+        conf.insert_json5("connect/timeout_ms", json.dumps(CONNECT_TIMEOUT_MS))
+        conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 50, "period_max_ms": 500}))
+        if self.security is not None:
+            self.security.apply(conf)
         return conf
 
 
