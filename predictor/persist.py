@@ -25,10 +25,13 @@ import skops.io as sio
 from predictor.dataset import ACTIONS
 from predictor.errors import ModelFileError
 from predictor.models import FeatureParams
+from predictor.series import GAP_FILLS
 
 FORMAT = "blockcopy.intent-model"
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
+#: Bytes a manifest may have (ours have about 2 kB).
+MAX_MANIFEST_BYTES = 1 << 20
 
 #: Types outside skops' default trust that our model files may contain; anything else is refused.
 TRUSTED_TYPES = (
@@ -82,34 +85,72 @@ def save_models(
 
 
 def read_manifest(model_dir: Path) -> dict[str, Any]:
+    """The manifest of ``model_dir``, checked for its format, versions and the shape of every entry
+    that loading reads; :class:`ModelFileError` for anything else."""
     path = model_dir / MANIFEST
     try:
-        manifest = json.loads(path.read_text())
+        with path.open("rb") as f:
+            raw = f.read(MAX_MANIFEST_BYTES + 1)
     except FileNotFoundError as err:
         raise ModelFileError(f"{model_dir}: no {MANIFEST}: not a blockcopy model directory") from err
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ModelFileError(f"{path}: not JSON ({err}): not a blockcopy model manifest") from err
+    except OSError as err:
+        raise ModelFileError(f"{path}: cannot read ({err.strerror})") from err
+    if len(raw) > MAX_MANIFEST_BYTES:
+        raise ModelFileError(f"{path}: more than {MAX_MANIFEST_BYTES} bytes: not a blockcopy model manifest")
+    try:
+        manifest = json.loads(raw.decode())
+    except (ValueError, RecursionError) as err:  # not UTF-8, not JSON, nested past Python's stack
+        reason = str(err)[:120] or type(err).__name__
+        raise ModelFileError(f"{path}: not JSON ({reason}): not a blockcopy model manifest") from err
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         got = manifest.get("format") if isinstance(manifest, dict) else type(manifest).__name__
-        raise ModelFileError(f"{path}: format {got!r}, expected {FORMAT!r}")
+        raise ModelFileError(f"{path}: format {_show(got)}, expected {FORMAT!r}")
     if manifest.get("format_version") != FORMAT_VERSION:
         raise ModelFileError(
-            f"{path}: format_version {manifest.get('format_version')!r}, expected {FORMAT_VERSION}"
+            f"{path}: format_version {_show(manifest.get('format_version'))}, expected {FORMAT_VERSION}"
         )
-    _check_versions(path, manifest.get("versions", {}))
+    _check_versions(path, _mapping(path, manifest, "versions"))
+    files = _mapping(path, manifest, "files")
+    missing = [a for a in ACTIONS if a not in files]
+    if missing:
+        raise ModelFileError(
+            f"{path}: files has no entry for {missing}, expected one per action {list(ACTIONS)}"
+        )
+    for action, entry in files.items():
+        if action not in ACTIONS:
+            raise ModelFileError(f"{path}: unknown action {_show(action)} in files, expected {list(ACTIONS)}")
+        if not isinstance(entry, dict) or not all(isinstance(entry.get(k), str) for k in ("file", "sha256")):
+            raise ModelFileError(
+                f"{path}: files.{action} is {_show(entry)}, expected {{file, sha256}} strings"
+            )
+    _mapping(path, manifest, "features")
     return manifest
+
+
+def _mapping(path: Path, manifest: dict[str, Any], key: str) -> dict[str, Any]:
+    value = manifest.get(key)
+    if not isinstance(value, dict):
+        raise ModelFileError(f"{path}: {key} is {_show(value)}, expected a mapping")
+    return value
+
+
+def _show(value: Any) -> str:
+    """A value of the manifest in a message: its repr, cut short (a manifest is not trusted)."""
+    text = repr(value) if not isinstance(value, dict | list) else f"a {type(value).__name__}"
+    return text if len(text) <= 80 else text[:79] + "…"
 
 
 def _minor(version: str) -> tuple[str, ...]:
     return tuple(version.split(".")[:2])
 
 
-def _check_versions(path: Path, saved: dict[str, str]) -> None:
+def _check_versions(path: Path, saved: dict[str, Any]) -> None:
     here = library_versions()
     for lib in ("scikit-learn", "skops"):
-        if _minor(str(saved.get(lib, "?"))) != _minor(here[lib]):
+        version = saved.get(lib)
+        if _minor(version if isinstance(version, str) else "?") != _minor(here[lib]):
             raise ModelFileError(
-                f"{path}: saved with {lib} {saved.get(lib)!r}, this is {here[lib]}: "
+                f"{path}: saved with {lib} {_show(saved.get(lib))}, this is {here[lib]}: "
                 "retrain the model (fitted estimators are not portable across versions)"
             )
 
@@ -118,18 +159,26 @@ def load_models(model_dir: Path) -> tuple[dict[str, dict[str, Any]], FeaturePara
     """The fitted models by action and name, their feature parameters and the manifest."""
     model_dir = Path(model_dir)
     manifest = read_manifest(model_dir)
-    models: dict[str, dict[str, Any]] = {}
-    for action, entry in manifest.get("files", {}).items():
-        if action not in ACTIONS:
-            raise ModelFileError(
-                f"{model_dir}: unknown action {action!r} in manifest, expected {list(ACTIONS)}"
-            )
-        models[action] = _load_file(model_dir, entry)
-    try:
-        params = FeatureParams(**manifest["features"])
-    except (KeyError, TypeError) as err:
-        raise ModelFileError(f"{model_dir}: manifest features {manifest.get('features')!r}: {err}") from err
+    params = _features(model_dir, manifest["features"])
+    models = {action: _load_file(model_dir, entry) for action, entry in manifest["files"].items()}
     return models, params, manifest
+
+
+def _features(model_dir: Path, features: dict[str, Any]) -> FeatureParams:
+    """The manifest's feature parameters: positive finite numbers and a known gap filling."""
+    try:
+        params = FeatureParams(**features)
+    except TypeError as err:
+        raise ModelFileError(f"{model_dir}: manifest features {_show(features)}: {err}") from err
+    for name in ("sigma_mm", "window_s", "rate_hz"):
+        value = getattr(params, name)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < 1e6:
+            raise ModelFileError(f"{model_dir}: manifest features.{name} {_show(value)}, expected 0 to 1e6")
+    if params.gap_fill not in GAP_FILLS:
+        raise ModelFileError(
+            f"{model_dir}: manifest features.gap_fill {_show(params.gap_fill)}, expected {GAP_FILLS}"
+        )
+    return params
 
 
 def _load_file(model_dir: Path, entry: dict[str, Any]) -> dict[str, Any]:
@@ -155,4 +204,9 @@ def _load_file(model_dir: Path, entry: dict[str, Any]) -> dict[str, Any]:
         raise ModelFileError(f"{path}: cannot be loaded ({type(err).__name__}: {err})") from err
     if not isinstance(loaded, dict):
         raise ModelFileError(f"{path}: holds a {type(loaded).__name__}, expected a dict of models")
+    listed = entry.get("models")
+    if isinstance(listed, list) and sorted(map(str, loaded)) != sorted(map(str, listed)):
+        raise ModelFileError(
+            f"{path}: holds models {sorted(map(str, loaded))}, the manifest lists {_show(listed)}"
+        )
     return loaded
