@@ -13,6 +13,8 @@ from runtime.config import load_config
 from runtime.schema import ConfigError
 
 EXIT_CONFIG = 2
+#: A file a tool cannot use (the status stats, evaluate, replay and report give too).
+EXIT_BAD_INPUT = 2
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -72,18 +74,43 @@ def cmd_join(args: argparse.Namespace) -> int:
 def cmd_recover(args: argparse.Namespace) -> int:
     from recorder.recover import RecoveryError, recover
 
+    plan = recover_plan(args.files, args.out)
+    if isinstance(plan, str):
+        print(f"blockcopy: recover: {plan}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     status = 0
-    for path in args.files:
-        out = args.out or path.with_name(path.stem + ".recovered.mcap")
+    for path, out in plan:
         try:
-            result = recover(path, out)
-        except (RecoveryError, OSError) as err:
-            print(f"blockcopy: {err}", file=sys.stderr)
-            status = 1
+            result = recover(path, out, force=args.force)
+        except RecoveryError as err:
+            print(f"blockcopy: recover: {err}", file=sys.stderr)
+            status = EXIT_BAD_INPUT
+            continue
+        except OSError as err:  # a missing input, an output directory that is not there
+            print(f"blockcopy: recover: {err.filename or path}: {err.strerror}", file=sys.stderr)
+            status = EXIT_BAD_INPUT
             continue
         state = "was complete" if result.complete else "was unfinished"
         print(f"{path} ({state}): {result.messages} messages → {out}")
     return status
+
+
+def recover_plan(files: list[Path], out: Path | None) -> list[tuple[Path, Path]] | str:
+    """(input, output) per file, or why they cannot be: ``--out`` names one output for one input,
+    and no output may be an input or another file's output."""
+    if out is not None and len(files) > 1:
+        return f"--out names one output file, for one input; got {len(files)} inputs"
+    plan = [(path, out or path.with_name(path.stem + ".recovered.mcap")) for path in files]
+    inputs = {path.resolve(): path for path in files}
+    seen: dict[Path, Path] = {}
+    for path, output in plan:
+        key = output.resolve()
+        if key in inputs:
+            return f"{path} would be recovered into {output}, which is an input"
+        if key in seen:
+            return f"{seen[key]} and {path} would both be recovered into {output}"
+        seen[key] = path
+    return plan
 
 
 def add_feature_arguments(parser: argparse.ArgumentParser) -> dict[str, str]:
@@ -129,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     recover = sub.add_parser("recover", help="turn a crashed recording into a valid MCAP file")
     recover.add_argument("files", type=Path, nargs="+")
     recover.add_argument("--out", type=Path, help="output file (one input only)")
+    recover.add_argument("--force", action="store_true", help="replace an existing output file")
     recover.set_defaults(func=cmd_recover)
 
     sim = sub.add_parser("simulate", help="a whole simulated study in one process, as fast as it goes")
