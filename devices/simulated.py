@@ -23,6 +23,7 @@ from runtime.geometry import (
     RobotGeometry,
     Screen,
     body_pose_for_tip,
+    cross3,
     look_rotation,
     matrix_to_quat,
 )
@@ -161,7 +162,7 @@ def _perpendicular_basis(d: Array, right: Array) -> tuple[Array, Array]:
     """Two unit vectors perpendicular to ``d``: one towards ``right``, one completing the frame."""
     u = right - (right @ d) * d
     u /= np.linalg.norm(u)
-    return u, np.cross(d, u)
+    return u, cross3(d, u)
 
 
 def _deflect(d: Array, right: Array, yaw_deg: float, pitch_deg: float) -> Array:

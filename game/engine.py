@@ -91,6 +91,7 @@ class BlockCopyGame:
         self._anim_start_ns = 0
         self._picking: int | None = None  # block type being picked while closing
         self._held: HeldPiece | None = None
+        self._tip_t_ns: int | None = None
         self._pending_release: _Release | None = None
         self._drop_cell: int | None = None  # where the piece goes when opening ends; None: mismatch
         self._events: list[GameEvent] = []
@@ -160,6 +161,7 @@ class BlockCopyGame:
         false means the tip is not tracked."""
         self._advance(t_ns)
         self._tip = _Tip(x_mm, y_mm, z_mm) if valid else None
+        self._tip_t_ns = max(self._tip_t_ns or 0, t_ns)
         return self._drain()
 
     def handle(self, kind: HandleKind, t_ns: int, handle_seq: int | None = None) -> list[GameEvent]:
@@ -189,6 +191,7 @@ class BlockCopyGame:
             placed=self.placed,
             to_place=self.params.to_place,
             highlight_id=highlight_id,
+            tip_t_ns=self._tip_t_ns,
         )
 
     # --- handle events ------------------------------------------------------------------------

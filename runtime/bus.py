@@ -19,7 +19,7 @@ import socket
 import threading
 import time
 from collections import defaultdict, deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -143,7 +143,8 @@ class Publisher(Generic[M]):
         with self._lock:
             stamped = msgspec.structs.replace(msg, seq=self._seq)
             self._seq += 1
-            self._pub.put(encode(stamped))
+            with self._bus.waiting_on_bus():
+                self._pub.put(encode(stamped))
         self._bus.count(f"sent:{self.key}")
         return stamped
 
@@ -186,6 +187,7 @@ class Bus:
         self._declared: list[Any] = []
         self._heartbeat: threading.Thread | None = None
         self._beat_lag = RecentMax(BEAT_LAG_WINDOW_S)
+        self._put_since: float | None = None
 
     # --- lifetime ---
     def __enter__(self) -> Bus:
@@ -241,6 +243,27 @@ class Bus:
         with self._lock:
             self.counters[name] += n
 
+    @contextlib.contextmanager
+    def waiting_on_bus(self) -> Iterator[None]:
+        """Mark the main thread as waiting in a blocking put: a slow subscriber holding it back
+        (congestion control BLOCK) is load elsewhere, not a hang of this role's loop."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        self._put_since = time.monotonic()
+        try:
+            yield
+        finally:
+            self._put_since = None
+
+    def loop_age_s(self) -> float:
+        """How long the main loop has gone without checking in, not counting a put it waits in."""
+        if self._loop_age_s is None:
+            return 0.0
+        age = self._loop_age_s()
+        since = self._put_since
+        return max(0.0, age - (time.monotonic() - since)) if since is not None else age
+
     def set_counts(self, counts: Mapping[str, int]) -> None:
         """Report counters kept elsewhere (a model's own) with the heartbeat, as they are now."""
         with self._lock:
@@ -267,7 +290,7 @@ class Bus:
             counters=counters,
             rates_hz=dict(self.rates_hz),
             detail=self.detail,
-            loop_age_ms=int(1000 * self._loop_age_s()) if self._loop_age_s is not None else 0,
+            loop_age_ms=int(1000 * self.loop_age_s()),
             beat_lag_ms=int(1000 * self._beat_lag.value()),
         )
         self._status_seq += 1

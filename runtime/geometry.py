@@ -126,7 +126,7 @@ class Screen:
     @property
     def normal(self) -> Array:
         """Unit normal towards the viewer (x × y)."""
-        return np.cross(self.x_axis, self.y_axis)
+        return cross3(self.x_axis, self.y_axis)
 
     def to_screen_mm(self, world_m: Array) -> Array:
         """A motion-capture point in screen mm (x, y along the screen, z in front of it)."""
@@ -203,6 +203,14 @@ def gaze_on_screen(
     return screen.intersect(origin_m, dir_world)
 
 
+def cross3(a: Array, b: Array) -> Array:
+    """``np.cross`` of two 3-vectors, the same arithmetic without its axis handling: a sample
+    path calls it several times per pose (np.cross costs ~10 µs a call, this ~1 µs)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def tip_on_screen(screen: Screen, robot: RobotGeometry, body: Pose) -> Array:
     """The tip in screen mm (z = distance in front of the screen)."""
     return screen.to_screen_mm(robot.tip_in_world(body))
@@ -214,11 +222,11 @@ def look_rotation(forward: Array, up_hint: Array) -> Array:
     f = np.asarray(forward, dtype=np.float64)
     f = f / np.linalg.norm(f)
     z = -f
-    x = np.cross(np.asarray(up_hint, dtype=np.float64), z)
+    x = cross3(np.asarray(up_hint, dtype=np.float64), z)
     if np.linalg.norm(x) < 1e-9:
         raise GeometryError(f"forward {tuple(forward)} is parallel to up {tuple(up_hint)}")
     x /= np.linalg.norm(x)
-    y = np.cross(z, x)
+    y = cross3(z, x)
     return np.column_stack([x, y, z])
 
 

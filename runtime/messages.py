@@ -229,6 +229,9 @@ class GameState(Message, frozen=True, kw_only=True):
     placed: Count
     to_place: Count
     highlight_id: str | None = None
+    #: The time of the newest tip sample the game has taken in (None before the first): on a
+    #: loaded machine it lags ``t_ns``, and a handle event waits for a tip as new as itself.
+    tip_t_ns: TimeNs | None = None
 
 
 GameEventKind: TypeAlias = Literal["trial_start", "pick", "place", "mismatch", "rotate", "trial_complete"]

@@ -45,7 +45,7 @@ class StatusBoard:
         self.status[msg.role] = msg
         self.seen_at[msg.role] = now
         sent = sum(v for k, v in msg.counters.items() if k.startswith("sent:") and not k.endswith("/clock"))
-        if sent != self._sent.get(msg.role):
+        if sent and sent != self._sent.get(msg.role):  # a role that sends no data is never stalled
             self._sent[msg.role], self.progress_at[msg.role] = sent, now
 
     def update_game(self, msg: GameState) -> None:

@@ -46,6 +46,8 @@ _MAX_HORIZON_NS = max(_HORIZON_NS.values())
 _AIM_OK_MM = 28.0
 _RETRY_DELAY_NS = 100 * MS
 _MAX_DELAYS = 12
+#: Commands are published at least this long (session time) before they take effect.
+DEFAULT_LOOKAHEAD_NS = 30 * MS
 #: Session time without a change in the game (a pick, a turn, a placement, a release) after which
 #: the plan is given up and made anew from the game state: longer than any episode of the
 #: population (see docs/participant-model.md), so a normal episode never reaches it.
@@ -70,6 +72,12 @@ def _shifted(c: Command, delta_ns: int) -> Command:
     return msgspec.structs.replace(c, start_ns=c.start_ns + delta_ns, end_ns=c.end_ns + delta_ns)
 
 
+def _seen_ns(state: GameState) -> int:
+    """Up to when the game has taken in what the participant did: its state's time, or the time of
+    the newest tip it has, if older (a handle event waits for a tip as new as itself)."""
+    return state.t_ns if state.tip_t_ns is None else min(state.t_ns, state.tip_t_ns)
+
+
 def load_population(profile: str) -> Population:
     """The population of a bundled profile name (``default``) or of a YAML file."""
     return Population.named(profile)
@@ -89,10 +97,13 @@ class SimulatedParticipant:
         screen_width_mm: float,
         screen_height_mm: float,
         eye_position_mm: Vec3 | None = None,
-        lookahead_ns: int = 30 * MS,
+        lookahead_ns: int = DEFAULT_LOOKAHEAD_NS,
     ) -> None:
         self.params = params
         self.lookahead_ns = lookahead_ns
+        # A longer lookahead (a live session at a high time scale) decides earlier, on an older
+        # picture of the game: the patience for the tip to arrive grows with it.
+        self.max_delays = max(_MAX_DELAYS, math.ceil(4 * lookahead_ns / _RETRY_DELAY_NS))
         self.gaze_rest_mm = GAZE_REST_MM  # the device tracks' defaults, so both start alike
         self.tip_rest_mm = TIP_REST_MM
         eye = eye_position_mm or (screen_width_mm / 2, screen_height_mm / 2 + 50.0, 650.0)
@@ -145,7 +156,7 @@ class SimulatedParticipant:
 
     def _start_trial(self, state: GameState, t_ns: int) -> None:
         self._trial = state.trial
-        self._progress_ns = state.t_ns
+        self._progress_ns = _seen_ns(state)
         self._pending.clear()
         self._done_until.clear()
         self._returning_type = None
@@ -231,17 +242,15 @@ class SimulatedParticipant:
         """Compare the plan with what the game shows. Every judgement of what the game did is
         made on the time the state shows (``state.t_ns``), never on the time it is looked at: on
         a slow machine the picture arrives late, and a late picture is not a failure."""
-        self._note_progress(state)
+        seen_ns = _seen_ns(state)
+        self._note_progress(state, seen_ns)
         if state.held is not None and not self._held_seen:
             self._held_seen, self._held_seen_ns = True, state.t_ns
         plan = self._plan
         gripper_ns = round(self.params.gripper_s * S)
         if plan is not None and plan.action == "place":
-            if (
-                not self._held_seen
-                and self._pick_ns is not None
-                and state.t_ns > self._pick_ns + gripper_ns + 600 * MS
-            ):
+            shown_by_ns = None if self._pick_ns is None else self._pick_ns + gripper_ns + 600 * MS
+            if not self._held_seen and shown_by_ns is not None and seen_ns > shown_by_ns:
                 self._replan(state, t_ns, "failed_picks", release=True)
             elif self._held_seen and state.held is None and state.t_ns > self._held_seen_ns:
                 # The game shows the gripper empty though nothing was released: the piece is gone.
@@ -250,30 +259,36 @@ class SimulatedParticipant:
             # Nothing planned though the game goes on (a surprise mismatch, a lost piece): pick again.
             self._restart_from_published(t_ns)
             self._plan_pick(state, t_ns, t_ns + self.lookahead_ns)
-        if state.t_ns - self._progress_ns > STALL_NS and self._trial is not None:
+        if seen_ns - self._progress_ns > STALL_NS and self._trial is not None:
             if self._stalled_trial != self._trial:
                 log.warning(
                     "no progress for %.0f session s in trial %d (placed %d): replanning from the game",
-                    (state.t_ns - self._progress_ns) / S,
+                    (seen_ns - self._progress_ns) / S,
                     self._trial,
                     state.placed,
                 )
                 self._stalled_trial = self._trial
             self._replan(state, t_ns, "stall_replans", release=state.gripper != "open")
 
-    def _note_progress(self, state: GameState) -> None:
+    def _note_progress(self, state: GameState, seen_ns: int) -> None:
         """Progress is a change the game shows: a piece placed, picked, turned or let go."""
         held = state.held
         mark = (state.placed, state.gripper, None if held is None else (held.block_type, held.orientation))
         if mark != self._progress_mark:
-            self._progress_mark, self._progress_ns = mark, state.t_ns
+            self._progress_mark, self._progress_ns = mark, seen_ns
+
+    def _game_behind(self, state: GameState) -> bool:
+        """The game has not yet seen the tip where the published tip path ends: on a loaded
+        machine its picture of the hand is late. Waiting for it costs none of the patience."""
+        last = self.tip_track.last
+        return state.tip_t_ns is not None and last is not None and state.tip_t_ns < last.end_ns
 
     def _replan(self, state: GameState, t_ns: int, reason: str, release: bool) -> None:
         """Give up the plan and pick again from what the game shows, letting go first if asked."""
         self.counters[reason] += 1
         log.debug("%s: replanning at %d ns (pick at %s ns)", reason, t_ns, self._pick_ns)
         self._restart_from_published(t_ns)
-        self._progress_ns = state.t_ns
+        self._progress_ns = _seen_ns(state)
         self._held_seen = False
         hand_free = t_ns + self.lookahead_ns
         if release:
@@ -388,9 +403,11 @@ class SimulatedParticipant:
             assert piece is not None
             plan.target = piece
             return "go"
+        if self._game_behind(state):
+            return "delay"
         self._delays += 1
         self.counters["trigger_delays"] += 1
-        if self._delays <= _MAX_DELAYS:
+        if self._delays <= self.max_delays:
             return "delay"
         self._restart_from_published(t_ns)
         self._plan_pick(state, t_ns, t_ns + self.lookahead_ns, retry=True)
@@ -411,7 +428,10 @@ class SimulatedParticipant:
             for k in range(presses):
                 self._push(HandleCommand(t_ns=0, at_ns=first + k * 400 * MS, kind="rotate"))
             return "wait"
-        if self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM and self._delays < _MAX_DELAYS:
+        off_target = self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM
+        if off_target and self._game_behind(state):
+            return "delay"
+        if off_target and self._delays < self.max_delays:
             self._delays += 1
             self.counters["trigger_delays"] += 1
             return "delay"

@@ -11,7 +11,7 @@ import contextlib
 import queue
 from typing import Any
 
-from devices.participant.model import Population, SimulatedParticipant, load_population
+from devices.participant.model import DEFAULT_LOOKAHEAD_NS, Population, SimulatedParticipant, load_population
 from runtime import keys
 from runtime.bus import Publisher
 from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
@@ -22,6 +22,18 @@ Publishers = dict[type, Publisher[Any]]
 
 def publish(pubs: Publishers, command: GazeSegment | TipSegment | HandleCommand) -> None:
     pubs[type(command)].publish(command)
+
+
+#: How long (real time) before it takes effect a command is published, at the least: long enough
+#: to reach the device processes on a loaded machine. In session time it grows with the scale.
+REAL_LEAD_S = 0.05
+
+
+def lookahead_ns(time_scale: float) -> int:
+    """The participant's lookahead in session time: the model's default, or ``REAL_LEAD_S`` of
+    real time if that is longer (at 20x the default 30 ms of session time is 1.5 ms of real time,
+    and a command a loaded machine delivers late fires after the tip has moved on)."""
+    return max(DEFAULT_LOOKAHEAD_NS, round(REAL_LEAD_S * 1e9 * time_scale))
 
 
 def main(ctx: RoleContext) -> int:
@@ -35,6 +47,7 @@ def main(ctx: RoleContext) -> int:
         screen_width_mm=ctx.config.screen.width_mm,
         screen_height_mm=ctx.config.screen.height_mm,
         eye_position_mm=cfg.eye_position_mm,
+        lookahead_ns=lookahead_ns(ctx.config.session.time_scale),
     )
     with ctx.open_bus() as bus:
         pubs: Publishers = {

@@ -39,6 +39,7 @@ def check_trial(path: Path) -> None:
     assert any(e.kind == "trial_complete" and e.complete_cells == 24 for e in events), path.name
 
 
+@pytest.mark.timeout(1200)
 @pytest.mark.parametrize(("scale", "n", "seed"), PLAN)
 def test_every_trial_completes_beside_two_busy_loops(tmp_path: Path, scale: int, n: int, seed: int) -> None:
     with busy_loops(2):

@@ -15,7 +15,7 @@ SPIN = "while True: pass"
 @contextmanager
 def busy_loops(n: int = 2, cpus: set[int] | None = None) -> Iterator[list[subprocess.Popen[bytes]]]:
     """``n`` CPU-bound Python processes beside the test (pinned to ``cpus`` if given)."""
-    code = SPIN if cpus is None else f"import os; os.sched_setaffinity(0, {sorted(cpus)!r}); {SPIN}"
+    code = SPIN if cpus is None else f"import os\nos.sched_setaffinity(0, {sorted(cpus)!r})\n{SPIN}"
     procs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(n)]
     try:
         yield procs

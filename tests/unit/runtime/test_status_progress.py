@@ -22,13 +22,12 @@ def test_a_role_whose_sent_counters_stand_still_is_named_stalled() -> None:
     assert board.stalled(now=160.0, min_s=61.0) == []
 
 
-def test_clock_offsets_alone_are_not_progress() -> None:
-    board = StatusBoard(roles=["participant"], trials=1)
-    board.update_status(RoleStatus(t_ns=0, role="participant", pid=1, state="running"), now=0.0)
-    board.update_status(
-        RoleStatus(
-            t_ns=0, role="participant", pid=1, state="running", counters={"sent:bc/s/participant/clock": 9}
-        ),
-        now=50.0,
-    )
-    assert board.stalled(now=50.0, min_s=10.0) == [("participant", 50.0)]
+def test_a_role_that_sends_no_data_is_never_named() -> None:
+    """The recorder and the launcher send only clock offsets: they are not what stalls a trial."""
+    board = StatusBoard(roles=["recorder"], trials=1)
+    for t in range(0, 60, 5):
+        counters = {"sent:bc/s/recorder/clock": t}
+        board.update_status(
+            RoleStatus(t_ns=0, role="recorder", pid=1, state="running", counters=counters), now=t
+        )
+    assert board.stalled(now=60.0, min_s=10.0) == []
