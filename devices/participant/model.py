@@ -277,11 +277,11 @@ class SimulatedParticipant:
         if mark != self._progress_mark:
             self._progress_mark, self._progress_ns = mark, seen_ns
 
-    def _game_behind(self, state: GameState) -> bool:
-        """The game has not yet seen the tip where the published tip path ends: on a loaded
-        machine its picture of the hand is late. Waiting for it costs none of the patience."""
-        last = self.tip_track.last
-        return state.tip_t_ns is not None and last is not None and state.tip_t_ns < last.end_ns
+    def _game_behind(self, state: GameState, at_ns: int) -> bool:
+        """The game has not yet seen the tip arrive where it is at ``at_ns`` (the command's time):
+        on a loaded machine its picture of the hand is late. Waiting for that costs no patience."""
+        settled = self.tip_track.settled_ns(at_ns)
+        return state.tip_t_ns is not None and settled is not None and state.tip_t_ns < settled
 
     def _replan(self, state: GameState, t_ns: int, reason: str, release: bool) -> None:
         """Give up the plan and pick again from what the game shows, letting go first if asked."""
@@ -403,7 +403,7 @@ class SimulatedParticipant:
             assert piece is not None
             plan.target = piece
             return "go"
-        if self._game_behind(state):
+        if self._game_behind(state, p.start_ns):
             return "delay"
         self._delays += 1
         self.counters["trigger_delays"] += 1
@@ -429,7 +429,7 @@ class SimulatedParticipant:
                 self._push(HandleCommand(t_ns=0, at_ns=first + k * 400 * MS, kind="rotate"))
             return "wait"
         off_target = self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM
-        if off_target and self._game_behind(state):
+        if off_target and self._game_behind(state, p.start_ns):
             return "delay"
         if off_target and self._delays < self.max_delays:
             self._delays += 1

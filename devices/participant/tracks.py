@@ -68,6 +68,12 @@ class _Track(Generic[S]):
         """The segment that starts last."""
         return self._segments[-1] if self._segments else None
 
+    def settled_ns(self, t_ns: int) -> int | None:
+        """Since when the point has been where it is at ``t_ns``: the end of the movement under
+        way or last finished by then (``t_ns`` itself while it moves); None before any segment."""
+        i = bisect.bisect_right(self._starts, t_ns) - 1
+        return None if i < 0 else min(self._segments[i].end_ns, t_ns)
+
     def _value(self, t_ns: int) -> tuple[float, ...]:
         if self._newest_query_ns is None or t_ns > self._newest_query_ns:
             self._newest_query_ns = t_ns
