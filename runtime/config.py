@@ -49,7 +49,7 @@ def doc(text: str, **bounds: Any) -> dict[str, Any]:
 @dataclass(frozen=True)
 class TrialConfig:
     name: str = field(metadata=doc("file-name-safe trial name"))
-    seed: int = field(metadata=doc("seed of the pattern, stock and simulated behaviour", ge=0))
+    seed: int = field(metadata=doc("seed of the pattern, stock and simulated behaviour", ge=0, le=2**63 - 1))
     practice: bool = field(default=False, metadata=doc("a practice trial (recorded, marked practice)"))
 
     def __post_init__(self) -> None:
@@ -85,7 +85,12 @@ class SessionSection:
     )
     hang_timeout_s: float = field(
         default=1.0,
-        metadata=doc("real seconds without a heartbeat before a role counts as hung", gt=0, le=3600),
+        metadata=doc(
+            "real seconds: a main loop silent this long (plus an allowance for load), or a stopped"
+            " process silent this long, is hung (docs/supervision.md)",
+            gt=0,
+            le=3600,
+        ),
     )
     trial_timeout_s: float = field(
         default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0, le=86400)
@@ -306,7 +311,7 @@ class HandleRole(ReplayCheck, Supervision):
 @dataclass(frozen=True)
 class ParticipantRole(Supervision):
     profile: str = field(default="default", metadata=doc("behaviour profile name or YAML path"))
-    seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0))
+    seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0, le=2**63 - 1))
     eye_position_mm: Vec3 = field(
         default=(442.8, 300.0, 650.0),
         metadata=doc(
