@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from load import busy_loops, session_pids, starved
+from load import busy_loops, session_pids, throttled
 from sessions import blockcopy, overrides, running_session
 
 from runtime.bus import Bus, BusSettings
@@ -96,7 +96,7 @@ def test_a_starved_role_lives_and_a_stopped_one_is_caught(tmp_path: Path) -> Non
         watcher = threading.Thread(target=watch_heartbeats, args=(session.info, "eyetracker", gaps, stop))
         watcher.start()
         time.sleep(1)
-        with busy_loops(2, cpus={0}), starved(eyetracker, cpu=0):
+        with throttled(eyetracker):  # 5 ms of CPU a second
             time.sleep(8)
         stop.set()
         watcher.join()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -9,14 +10,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-SPIN = "while True: pass"
+import pytest
 
 
 @contextmanager
-def busy_loops(n: int = 2, cpus: set[int] | None = None) -> Iterator[list[subprocess.Popen[bytes]]]:
-    """``n`` CPU-bound Python processes beside the test (pinned to ``cpus`` if given)."""
-    code = SPIN if cpus is None else f"import os\nos.sched_setaffinity(0, {sorted(cpus)!r})\n{SPIN}"
-    procs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(n)]
+def busy_loops(n: int = 2) -> Iterator[list[subprocess.Popen[bytes]]]:
+    """``n`` CPU-bound Python processes beside the test."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
     try:
         yield procs
     finally:
@@ -25,27 +25,48 @@ def busy_loops(n: int = 2, cpus: set[int] | None = None) -> Iterator[list[subpro
             p.wait()
 
 
-def threads_of(pid: int) -> list[int]:
-    return [int(t.name) for t in Path(f"/proc/{pid}/task").iterdir()]
+CGROUP_V1 = Path("/sys/fs/cgroup/cpu")
+CGROUP_V2 = Path("/sys/fs/cgroup")
+
+
+def _cpu_cgroup_root() -> tuple[Path, str] | None:
+    """Where a CPU-limited cgroup can be made, and its version; None where it cannot."""
+    if (CGROUP_V2 / "cgroup.controllers").exists():
+        if "cpu" in (CGROUP_V2 / "cgroup.controllers").read_text().split():
+            return CGROUP_V2, "v2"
+        return None
+    if (CGROUP_V1 / "cpu.cfs_quota_us").exists():
+        return CGROUP_V1, "v1"
+    return None
 
 
 @contextmanager
-def starved(pid: int, cpu: int = 0) -> Iterator[None]:
-    """Every thread of ``pid`` on one CPU under the idle scheduling policy: it runs only when that
-    CPU has nothing else to do (put busy loops there). Alive and runnable, but starved."""
-    before = {tid: (os.sched_getaffinity(tid), os.sched_getscheduler(tid)) for tid in threads_of(pid)}
+def throttled(pid: int, quota_us: int = 5_000, period_us: int = 1_000_000) -> Iterator[None]:
+    """Let ``pid`` run only ``quota_us`` of CPU per ``period_us`` (a cgroup CPU limit): alive and
+    runnable, but starved, so its heartbeat comes seconds late. Skips the test where this machine
+    offers no CPU cgroup to the test."""
+    found = _cpu_cgroup_root()
+    if found is None:
+        pytest.skip("no writable CPU cgroup on this machine (needs cgroup v1 cpu or v2 cpu.max)")
+    root, version = found
+    group = root / f"blockcopy-test-{os.getpid()}"
     try:
-        for tid in before:
-            os.sched_setaffinity(tid, {cpu})
-            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+        group.mkdir()
+        if version == "v1":
+            (group / "cpu.cfs_period_us").write_text(str(period_us))
+            (group / "cpu.cfs_quota_us").write_text(str(quota_us))
+        else:
+            (group / "cpu.max").write_text(f"{quota_us} {period_us}")
+        (group / "cgroup.procs").write_text(str(pid))
+    except OSError as err:
+        pytest.skip(f"cannot make a CPU-limited cgroup here: {err}")
+    try:
         yield
     finally:
-        for tid, (cpus, policy) in before.items():
-            try:
-                os.sched_setscheduler(tid, policy, os.sched_param(0))
-                os.sched_setaffinity(tid, cpus)
-            except ProcessLookupError:
-                pass
+        with contextlib.suppress(OSError):
+            (root / "cgroup.procs").write_text(str(pid))
+        with contextlib.suppress(OSError):
+            group.rmdir()
 
 
 def session_pids(session_json: Path) -> list[int]:
