@@ -40,8 +40,12 @@ POSE_HISTORY = 512
 #: fuses exactly what the live session fused) without waiting for the next pose: at 120 Hz the
 #: pose 10 ms back has nearly always arrived, and the robot moves < 5 mm in 10 ms.
 POSE_LAG_NS = 10_000_000
-#: Longest a gaze sample waits for that pose when the pose stream is late (real seconds).
+#: A gaze sample waits for that pose while poses keep coming (a loaded machine delivers them late,
+#: and a gaze fused with an older pose would differ from its replay); it is fused without it once
+#: no pose has arrived for this long (real seconds: no pose stream, or it stopped)...
 GAZE_HOLD_S = 0.5
+#: ... or once it has waited this long in all (real seconds), which bounds the held samples.
+GAZE_HOLD_MAX_S = 3.0
 
 
 def body_pose(msg: RigidBodyPose) -> Pose | None:
@@ -153,6 +157,7 @@ def main(ctx: RoleContext) -> int:
     fusion = Fusion(screen_geometry(ctx.config), robot_geometry(ctx.config))
     inbox: queue.SimpleQueue[RigidBodyPose | GazeRay] = queue.SimpleQueue()
     held: deque[tuple[float, GazeRay]] = deque()  # gaze samples waiting for their pose
+    last_pose_s: float | None = None  # when the newest pose arrived (monotonic)
     with ctx.open_bus() as bus:
         tip_pub = bus.publisher(*keys.FUSION_TIP, TipPosition)
         gaze_pub = bus.publisher(*keys.FUSION_GAZE, ScreenGaze)
@@ -165,43 +170,36 @@ def main(ctx: RoleContext) -> int:
             except queue.Empty:
                 msg = None
             if isinstance(msg, RigidBodyPose):
+                last_pose_s = time.monotonic()
                 tip = tip_pub.publish(fusion.on_pose(msg))
                 if msg.valid and not tip.valid:
                     bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
             elif msg is not None:
                 held.append((time.monotonic(), msg))
-            release_gaze(fusion, held, gaze_pub, bus)
+            release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
     return 0
 
 
 def release_gaze(
-    fusion: Fusion, held: deque[tuple[float, GazeRay]], gaze_pub: Publisher[ScreenGaze], bus: Bus
+    fusion: Fusion,
+    held: deque[tuple[float, GazeRay]],
+    gaze_pub: Publisher[ScreenGaze],
+    bus: Bus,
+    last_pose_s: float | None,
 ) -> None:
-    """Fuse the held gaze samples whose pose has arrived (or that waited too long), in order."""
+    """Fuse the held gaze samples whose pose has arrived, in order; without it only once the pose
+    stream has gone quiet (``GAZE_HOLD_S``) or the sample has waited ``GAZE_HOLD_MAX_S``."""
     now_s = time.monotonic()
     while held:
         since_s, gaze = held[0]
         horizon = fusion.pose_horizon_ns
-        if (horizon is None or horizon < gaze.t_ns - POSE_LAG_NS) and now_s - since_s < GAZE_HOLD_S:
+        waiting = horizon is None or horizon < gaze.t_ns - POSE_LAG_NS
+        poses_coming = last_pose_s is not None and now_s - last_pose_s < GAZE_HOLD_S
+        patience_s = GAZE_HOLD_MAX_S if poses_coming else GAZE_HOLD_S
+        if waiting and now_s - since_s < patience_s:
             break
         held.popleft()
         out = fusion.on_gaze(gaze)
-        if not out.valid:
-            bus.count("gaze_invalid")
-        gaze_pub.publish(out)
-
-
-def process(
-    fusion: Fusion,
-    msg: RigidBodyPose | GazeRay,
-    tip_pub: Publisher[TipPosition],
-    gaze_pub: Publisher[ScreenGaze],
-    bus: Bus,
-) -> None:
-    if isinstance(msg, RigidBodyPose):
-        tip_pub.publish(fusion.on_pose(msg))
-    else:
-        out = fusion.on_gaze(msg)
         if not out.valid:
             bus.count("gaze_invalid")
         gaze_pub.publish(out)

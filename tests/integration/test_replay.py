@@ -23,7 +23,7 @@ from runtime.messages import GameEvent, Message, ScreenGaze, TipPosition
 from runtime.recording import RecordedMessage, read_messages, read_metadata
 
 REPO = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 #: A short trial: 2 × 4 cells of which 4 are placed (about 40 s of session time). The replays
 #: inherit the generous hang timeout: this test shares a 2-core machine with other sessions.
@@ -90,13 +90,16 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float 
     assert original.returncode == 0, original.stderr[-3000:]
     (source,) = (out / "A").rglob("*.mcap")
     trials: dict[float | str, Trial] = {"original": Trial.load(source)}
+    # A replay takes the recording's length at its speed; a loaded machine makes the original
+    # trial longer (in session time), so the limit follows what this one took, plus start-up.
+    length_s = (max(r.log_time_ns for r in read_messages(source)) - trials["original"].start_ns) / 1e9
     for speed in SPEEDS:
         script = (
             "import sys; from pathlib import Path; from devices.replay import replay_main; "
             f"sys.exit(replay_main(Path({str(source)!r}), {speed}, 'replay{int(speed)}', "
             f"out_dir=Path({str(out / 'B')!r})))"
         )
-        replay = run(["-c", script])
+        replay = run(["-c", script], timeout_s=90 + length_s / speed)
         assert replay.returncode == 0, (replay.stdout + replay.stderr)[-3000:]
         (path,) = (out / "B").glob(f"*/replay{int(speed)}/*.mcap")
         trials[speed] = Trial.load(path)
