@@ -18,7 +18,7 @@ from pathlib import Path
 
 from recorder.recover import RecoveryError, is_finished, recover_in_place
 from runtime.bus import Bus
-from runtime.keys import STREAM_TYPES
+from runtime.keys import GAME_STATE, STREAM_TYPES
 from runtime.messages import (
     MAX_PAYLOAD_BYTES,
     MESSAGE_TYPES,
@@ -37,6 +37,9 @@ log = logging.getLogger(__name__)
 INBOX_SIZE = 20_000
 #: The longest the writer works through the queue before it looks at controls and stop again.
 DRAIN_SLICE_S = 0.05
+#: At ``end_trial`` the recorder first takes in the game's stream up to the command's time (a
+#: loaded machine delivers it late, and the trial's ``trial_complete`` is in it), at most this long.
+END_CATCH_UP_S = 5.0
 
 
 def trial_file(session_dir: Path, index: int, name: str) -> Path:
@@ -93,6 +96,9 @@ class Recorder:
         self.trial: SessionControl | None = None
         self.files: list[Path] = []
         self.prefix = ctx.keys.prefix + "/"
+        self.game_state_key = ctx.keys.data(*GAME_STATE)
+        #: ``t_ns`` of the newest game state written (the game publishes one at >= 30 Hz).
+        self.game_state_ns: int | None = None
 
     def open(self, control: SessionControl) -> None:
         self.close()
@@ -150,7 +156,14 @@ class Recorder:
             self.writer.write_raw(key, type_name, payload, recv_ns, msg)
         except (RecordingError, struct.error, OverflowError) as err:  # the file stays valid
             return "write_failed", str(err)
+        if key == self.game_state_key:
+            self.game_state_ns = msg.t_ns
         return None
+
+    def caught_up(self, end_ns: int) -> bool:
+        """Whether the game's stream has been taken in up to ``end_ns`` (always, without a game).
+        The game's events travel the same path as its states, so they are in too."""
+        return self.ctx.config.roles.game is None or (self.game_state_ns or -1) >= end_ns
 
 
 def main(ctx: RoleContext) -> int:
@@ -175,6 +188,7 @@ def main(ctx: RoleContext) -> int:
                         recorder.open(control)
                         bus.set_state("running", f"recording {control.trial}")
                     elif control.command == "end_trial":
+                        catch_up(inbox, recorder, meter, bus, control.t_ns)
                         recorder.close()
                         bus.set_state("running", f"closed {control.trial}")
             except queue.Empty:
@@ -186,6 +200,18 @@ def main(ctx: RoleContext) -> int:
         recorder.close()
         bus.set_state("done", f"{len(recorder.files)} files")
     return 0
+
+
+def catch_up(
+    inbox: queue.Queue[tuple[str, bytes, int]], recorder: Recorder, meter: RateMeter, bus: Bus, end_ns: int
+) -> None:
+    """Write what arrives until the game's stream is in up to ``end_ns`` (``END_CATCH_UP_S`` at most)."""
+    deadline = time.monotonic() + END_CATCH_UP_S
+    while not recorder.caught_up(end_ns):
+        if time.monotonic() > deadline:
+            bus.fault("end_not_caught_up", f"recorder: the game had not reached {end_ns} at end_trial")
+            return
+        drain(inbox, recorder, meter, bus, timeout_s=0.02)
 
 
 def drain(

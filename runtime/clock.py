@@ -70,15 +70,16 @@ class Ticker:
     def next_ns(self) -> int:
         return self._start_ns + round(self._k * self._period_ns)
 
-    #: A process later than this (session time) skips the missed ticks instead of catching up.
+    #: A process later than this (real time, in ns) skips the missed ticks instead of catching up.
     MAX_CATCH_UP_NS = 5_000_000_000
 
     def wait(self) -> int:
         """Sleep until the next tick; return its session time. A process that fell behind (the OS
         did not run it in time) catches up tick by tick, so the count stays nominal; one that
-        stalled for over five seconds of session time skips the missed ticks instead."""
+        stalled for over five seconds of real time skips the missed ticks instead. (Real time: at
+        10x a loaded machine easily leaves a process half a second behind, five session-seconds.)"""
         now = self._clock.now_ns()
-        if now - self.next_ns > self.MAX_CATCH_UP_NS:
+        if now - self.next_ns > self.MAX_CATCH_UP_NS * max(1.0, self._clock.time_scale):
             self._k = int((now - self._start_ns) / self._period_ns)
         t = self.next_ns
         self._clock.sleep_until(t)
