@@ -79,6 +79,8 @@ class BusSettings:
         sample's route could change while a trial runs; a loaded peer-mode run lost ten game
         states in the middle of one of 30 trials. On a secured bus the router is also the access
         control."""
+        if not self.connect:  # no router to join: a session of its own (a test, a tool)
+            return zenoh_config("peer", ["tcp/127.0.0.1:0"], [], self.multicast_scouting)
         conf = zenoh_config("client", [], list(self.connect), self.multicast_scouting)
         # a role may start before the router listens (a test, a remote PC): wait for it, bounded
         conf.insert_json5("connect/timeout_ms", json.dumps(CONNECT_TIMEOUT_MS))
