@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -18,16 +17,11 @@ from runtime.bus import Bus, BusSettings, zenoh_config
 from runtime.clock import SessionClock
 from runtime.config import load_config_text
 from runtime.keys import SessionKeys
+from runtime.launcher import free_port
 from runtime.messages import RoleStatus, SessionControl
 from runtime.role import SessionInfo
 
 SESSION_ID = "roletest"
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def wait_for(predicate: Callable[[], object], timeout_s: float, what: str) -> None:
