@@ -119,6 +119,7 @@ class Recorder:
             "config": cfg.to_json(),
         }
         self.writer = RecordingWriter(path, meta, config_yaml=cfg.to_yaml())
+        self.game_state_ns = None
         self.trial = control
         self.files.append(path)
         log.info("recording trial %d (%s) to %s", control.trial, control.trial_name, path)
@@ -161,9 +162,9 @@ class Recorder:
         return None
 
     def caught_up(self, end_ns: int) -> bool:
-        """Whether the game's stream has been taken in up to ``end_ns`` (always, without a game).
-        The game's events travel the same path as its states, so they are in too."""
-        return self.ctx.config.roles.game is None or (self.game_state_ns or -1) >= end_ns
+        """Whether the game's stream has been taken in up to ``end_ns`` (always, while no game
+        state has come: no game runs). Its events travel the same path, so they are in too."""
+        return self.game_state_ns is None or self.game_state_ns >= end_ns
 
 
 def main(ctx: RoleContext) -> int:
