@@ -23,8 +23,11 @@ from runtime.role import RoleContext
 log = logging.getLogger(__name__)
 
 #: Messages taken from the queue at once. When the role is behind, every gaze sample still enters
-#: the distance history, but only the newest of a batch is predicted (the older ones are stale).
+#: the distance history, but only those within ``STALE_S`` of the newest of a batch are predicted.
 MAX_BATCH = 64
+#: A gaze sample this far (real time) behind the newest one in hand is not predicted: the robot
+#: needs the intent now, and predicting the backlog would only fall further behind.
+STALE_S = 0.1
 
 
 def load_live_predictor(model_dir: Path, model: str = "svm") -> LivePredictor:
@@ -57,6 +60,7 @@ def main(ctx: RoleContext) -> int:
         bus.subscribe(ctx.keys.data(*keys.GAME_STATE), GameState, inbox.put)
         bus.subscribe(ctx.keys.data(*keys.FUSION_GAZE), ScreenGaze, inbox.put)
         bus.set_state("ready", f"model {cfg.model}")
+        stale_ns = round(STALE_S * 1e9 * ctx.info.time_scale)
         while not ctx.stop.is_set():
             try:
                 batch = [inbox.get(timeout=0.1)]
@@ -64,13 +68,16 @@ def main(ctx: RoleContext) -> int:
                 continue
             while not inbox.empty() and len(batch) < MAX_BATCH:
                 batch.append(inbox.get_nowait())
-            newest_gaze = max((i for i, m in enumerate(batch) if isinstance(m, ScreenGaze)), default=-1)
-            for i, msg in enumerate(batch):
+            newest_ns = max((m.t_ns for m in batch if isinstance(m, ScreenGaze)), default=0)
+            for msg in batch:
                 if isinstance(msg, GameState):
                     predictor.on_state(msg)
                     continue
-                prediction = predictor.on_gaze(msg, predict=i == newest_gaze)
-                if i != newest_gaze:
+                # Samples that came together (a burst from a loaded machine) are all predicted;
+                # only those already stale next to the newest are skipped, to catch up.
+                fresh = msg.t_ns >= newest_ns - stale_ns
+                prediction = predictor.on_gaze(msg, predict=fresh)
+                if not fresh:
                     bus.count("predictions_skipped_behind")
                 if prediction is not None:
                     pubs[prediction.action].publish(prediction)
