@@ -38,9 +38,27 @@ def expected_candidates(
     state = states[max(bisect_right(state_t, intent.t_ns) - 1, 0)]
     if ("pick" if state.held is None else "place") != intent.action:
         return None
-    if intent.action == "pick":
+    return offered(state, intent.action)
+
+
+def offered(state: GameState, action: str) -> list[str]:
+    """The present stock pieces for a pick, every cell for a place."""
+    if action == "pick":
         return sorted(o.id for o in state.objects if o.kind == "stock" and o.present)
     return sorted(o.id for o in state.objects if o.kind == "cell")
+
+
+#: How far back (session time) the predictor's picture of the game may lag the recording's.
+LAG_NS = 1_000_000_000
+
+
+def recent_candidates(
+    states: list[GameState], state_t: list[int], intent: IntentPrediction
+) -> list[list[str]]:
+    """What the rules offered in each state of the last ``LAG_NS`` before the intent's sample."""
+    hi = bisect_right(state_t, intent.t_ns)
+    lo = bisect_right(state_t, intent.t_ns - LAG_NS)
+    return [offered(state, intent.action) for state in states[max(lo - 1, 0) : hi]]
 
 
 def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> None:
@@ -78,7 +96,13 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     state_t = [s.t_ns for s in states]
     paired = [(i, expected_candidates(states, state_t, i)) for i in intents]
     checked = [(sorted(c.id for c in i.candidates), ids) for i, ids in paired if ids is not None]
-    wrong = [(got, ids) for got, ids in checked if got != ids]
+    # A prediction may be one state behind the recording (the predictor had not yet received the
+    # newest): it must then match a state of the last LAG_NS before it, never anything else.
+    wrong = [
+        (got, ids)
+        for (got, ids), (i, _) in zip(checked, [p for p in paired if p[1] is not None], strict=True)
+        if got != ids and got not in recent_candidates(states, state_t, i)
+    ]
     assert not wrong, wrong[:3]
     assert {len(ids) for _, ids in checked} >= {24, 4}  # every cell to place; a full stock to pick
     assert len(checked) >= 0.98 * len(intents)  # the same share as agreement.same_action below
