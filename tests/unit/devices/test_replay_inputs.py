@@ -7,9 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from bad_files import KINDS, write_bad_file
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from mcap.writer import Writer
 
 from devices.replay import ReplayError, replay_config
 from runtime.cli import main as cli_main
@@ -43,38 +43,12 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def foreign_mcap(path: Path) -> None:
-    """A valid MCAP file from some other program: one JSON channel, no blockcopy metadata."""
-    with path.open("wb") as f:
-        writer = Writer(f)
-        writer.start()
-        schema = writer.register_schema("Thing", "jsonschema", b"{}")
-        channel = writer.register_channel("/thing", "json", schema)
-        writer.add_message(channel, 1, b"{}", 1)
-        writer.finish()
-
-
-KINDS = ["missing", "directory", "empty", "text", "random bytes", "another program's MCAP", "cut in half"]
-
-
 @pytest.mark.parametrize("kind", KINDS)
 def test_a_file_that_is_no_recording_is_exit_2_with_the_reason(
     kind: str, recording: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     path = tmp_path / "trial.mcap"
-    if kind == "directory":
-        path.mkdir()
-    elif kind == "empty":
-        path.write_bytes(b"")
-    elif kind == "text":
-        path.write_text("hello\n")
-    elif kind == "random bytes":
-        path.write_bytes(bytes(range(256)) * 40)
-    elif kind == "another program's MCAP":
-        foreign_mcap(path)
-    elif kind == "cut in half":
-        whole = recording.read_bytes()
-        path.write_bytes(whole[: len(whole) // 2])
+    write_bad_file(path, kind, recording)
     out = tmp_path / "out"
     assert cli_main(["replay", str(path), "--out", str(out)]) == 2
     assert f"replay: {path}: " in caplog.text

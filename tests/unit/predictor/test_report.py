@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bad_files import KINDS, write_bad_file
 
 from predictor.report import report_main, t_prior_grid
 from runtime.cli import main as cli_main
@@ -201,20 +202,12 @@ def test_without_predictor_is_a_clear_error(tmp_path: Path, caplog: pytest.LogCa
     assert not (tmp_path / "out" / "report.md").exists()
 
 
-@pytest.mark.parametrize("kind", ["missing", "directory", "empty", "text", "cut"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_a_file_that_is_no_recording_is_a_clear_error(
     kind: str, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     path = tmp_path / "trial.mcap"
-    if kind == "directory":
-        path.mkdir()
-    elif kind == "empty":
-        path.write_bytes(b"")
-    elif kind == "text":
-        path.write_text("not a recording\n")
-    elif kind == "cut":
-        whole = write_recording(tmp_path / "whole.mcap").read_bytes()
-        path.write_bytes(whole[: len(whole) // 2])
+    write_bad_file(path, kind, write_recording(tmp_path / "whole.mcap"))
     assert cli_main(["report", str(path), "--out", str(tmp_path / "out")]) == 2
     assert f"report: {path}: " in caplog.text
     assert not (tmp_path / "out").exists()
