@@ -57,11 +57,6 @@ def probe(pid: int) -> ProcessSample | None:
     return ProcessSample(state, cpu_ns)
 
 
-@dataclass
-class _Silence:
-    since_cpu_ns: int | None
-
-
 class HangJudge:
     """Decides, at each check of the launcher, whether a role hangs; ``None`` means it does not."""
 
@@ -69,7 +64,8 @@ class HangJudge:
         self.hang_timeout_s = hang_timeout_s
         self.silent_limit_s = silent_limit_s if silent_limit_s is not None else max(10.0, 10 * hang_timeout_s)
         self.machine_lag = RecentMax(BEAT_LAG_WINDOW_S)
-        self._silences: dict[str, _Silence] = {}
+        #: role → its CPU time when its current silence was first noticed (None: no /proc)
+        self._silent_cpu_ns: dict[str, int | None] = {}
 
     def note_lag(self, lag_s: float, now: float) -> None:
         """A scheduling lag seen on this machine (the launcher's loop woke up this much late)."""
@@ -90,15 +86,15 @@ class HangJudge:
                 f" with heartbeat lag {status.beat_lag_ms} ms)"
             )
         if silent_s <= self.hang_timeout_s:
-            self._silences.pop(role, None)
+            self._silent_cpu_ns.pop(role, None)
             return None
         sample = probe(pid)
         if sample is not None and sample.state in ("T", "t"):
             return f"stopped (process state {sample.state}), no heartbeat for {silent_s:.2f} s"
-        silence = self._silences.setdefault(role, _Silence(sample.cpu_ns if sample else None))
+        since_cpu_ns = self._silent_cpu_ns.setdefault(role, sample.cpu_ns if sample else None)
         if silent_s <= self.silent_limit_s + allowance:
             return None
-        ran = sample is not None and silence.since_cpu_ns is not None and sample.cpu_ns > silence.since_cpu_ns
+        ran = sample is not None and since_cpu_ns is not None and sample.cpu_ns > since_cpu_ns
         if ran and silent_s <= BUSY_SILENT_LIMIT_S + allowance:
             return None
         what = "ran but sent nothing" if ran else "used no CPU"
@@ -112,4 +108,4 @@ class HangJudge:
         return None
 
     def forget(self, role: str) -> None:
-        self._silences.pop(role, None)
+        self._silent_cpu_ns.pop(role, None)
