@@ -93,7 +93,8 @@ class SessionSection:
         ),
     )
     trial_timeout_s: float = field(
-        default=900.0, metadata=doc("session seconds after which a trial is abandoned", gt=0, le=86400)
+        default=900.0,
+        metadata=doc("session seconds without a placement after which a trial is abandoned", gt=0, le=86400),
     )
 
     def __post_init__(self) -> None:

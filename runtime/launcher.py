@@ -268,15 +268,20 @@ class Launcher:
         self.board.update_game(msg)
 
     # --- the session ---
-    def wait_until(self, predicate: object, timeout_s: float, what: str) -> None:
+    def wait_until(
+        self, predicate: object, timeout_s: float, what: str, since: Callable[[], float] | None = None
+    ) -> None:
+        """Poll ``predicate`` until it holds; fail after ``timeout_s``, counted from the call or, with
+        ``since``, from the (monotonic) time it returns: a bound on standing still, not on taking long."""
         assert callable(predicate)
-        deadline = time.monotonic() + timeout_s
+        start = time.monotonic()
         while not predicate():
             self.check_processes()
             if self.interrupted.is_set():
                 raise KeyboardInterrupt
-            if time.monotonic() > deadline:
-                raise SessionFailed(f"timed out after {timeout_s:.0f} s waiting for {what}")
+            if time.monotonic() > (since() if since is not None else start) + timeout_s:
+                idle = " without progress" if since is not None else ""
+                raise SessionFailed(f"timed out after {timeout_s:.0f} s{idle} waiting for {what}")
             asleep = time.monotonic()
             time.sleep(POLL_S)
             woke = time.monotonic()
@@ -410,10 +415,17 @@ class Launcher:
         start_ns = start.t_ns
         control.publish(start)
         if cfg.roles.game is not None and cfg.session.duration_s is None:
+            # A loaded machine makes a trial take longer, in session time too (the roles get less CPU
+            # per session second); only a trial that stops placing is abandoned.
             limit_s = cfg.session.trial_timeout_s / cfg.session.time_scale
             self.board.progress_at["placements"] = time.monotonic()
             try:
-                self.wait_until(lambda: self._trial_complete(index), limit_s, f"trial {name} to complete")
+                self.wait_until(
+                    lambda: self._trial_complete(index),
+                    limit_s,
+                    f"trial {name} to complete",
+                    since=lambda: self.board.progress_at["placements"],
+                )
             except SessionFailed as err:
                 raise SessionFailed(f"{err} ({self._stall_report(limit_s)})") from None
         else:
@@ -435,7 +447,7 @@ class Launcher:
     def _stall_report(self, limit_s: float) -> str:
         """Who stopped making progress: the roles (and the placements) idle for half the limit."""
         b = self.board
-        idle = b.stalled(time.monotonic(), limit_s / 2)
+        idle = [(who, age) for who, age in b.stalled(time.monotonic(), limit_s / 2) if who != "launcher"]
         what = ", ".join(f"{who} for {age:.0f} s" for who, age in idle) or "every role kept sending"
         return f"placed {b.placed}/{b.to_place}; no progress from {what}"
 

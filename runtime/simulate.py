@@ -572,7 +572,7 @@ class BatchSession:
         (self.session_dir / "config.yaml").write_text(self.config.to_yaml())
         trials = self.config.session.trials
         timeout_ns = round(self.config.session.trial_timeout_s * S)
-        index, stage, due_ns, start_ns = 0, "prepare", FIRST_PREPARE_NS, 0
+        index, stage, due_ns, start_ns, placed = 0, "prepare", FIRST_PREPARE_NS, 0, 0
         self._session_event(0, "session_start")
         while index < len(trials):
             t = self.state_ticks.next_ns
@@ -598,9 +598,9 @@ class BatchSession:
                     self.runner.start_trial(index, trial.seed, t + LATENCY_NS)
                     stage, due_ns, start_ns = "run", t + timeout_ns, t
                 elif stage == "run":
-                    self.failures.append(f"{trial.name}: not complete after {timeout_ns / S:.0f} s")
+                    self.failures.append(f"{trial.name}: nothing placed for {timeout_ns / S:.0f} s")
                     log.warning(
-                        "%s %s: abandoned after %.0f s",
+                        "%s %s: abandoned after %.0f s without a placement",
                         self.config.session.participant,
                         trial.name,
                         timeout_ns / S,
@@ -616,6 +616,9 @@ class BatchSession:
             self._publish(keys.GAME_STATE, state)
             if stage == "run" and self._complete_ns is not None:
                 stage, due_ns = "end", max(t, self._complete_ns + END_AFTER_COMPLETE_NS)
+            elif stage == "run" and state.placed != placed:
+                due_ns = t + timeout_ns  # the timeout bounds standing still, as in a live session
+            placed = state.placed
             if state.running:
                 self._participant(state, t + LATENCY_NS)
         self._session_event(self.state_ticks.next_ns, "session_end")

@@ -33,6 +33,7 @@ def test_a_stopped_process_is_hung_a_sleeping_one_is_not(child: subprocess.Popen
     judge = HangJudge(hang_timeout_s=1.0)
     assert judge.local("fusion", status(), silent_s=1.5, pid=child.pid, now=100.0) is None
     os.kill(child.pid, signal.SIGSTOP)
+    os.waitpid(child.pid, os.WUNTRACED)  # a signal is delivered asynchronously: wait until it stopped
     try:
         verdict = judge.local("fusion", status(), silent_s=1.5, pid=child.pid, now=100.5)
     finally:
