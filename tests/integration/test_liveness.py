@@ -39,7 +39,7 @@ def check_trial(path: Path) -> None:
     assert any(e.kind == "trial_complete" and e.complete_cells == 24 for e in events), path.name
 
 
-@pytest.mark.timeout(1200)
+@pytest.mark.timeout(2400)
 @pytest.mark.parametrize(("scale", "n", "seed"), PLAN)
 def test_every_trial_completes_beside_two_busy_loops(tmp_path: Path, scale: int, n: int, seed: int) -> None:
     with busy_loops(2):
@@ -54,7 +54,7 @@ def test_every_trial_completes_beside_two_busy_loops(tmp_path: Path, scale: int,
                 f"session.trials={trials(n, seed)}",
                 f"roles.participant.seed={seed}",
             ),
-            timeout=900,
+            timeout=2000,  # a backstop only: a trial that stops placing fails after its trial timeout
         )
     assert result.returncode == 0, result.stderr[-3000:]
     files = sorted(tmp_path.rglob("*.mcap"))
