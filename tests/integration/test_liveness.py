@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from load import busy_loops, session_pids, throttled
-from sessions import blockcopy, overrides, running_session
+from sessions import run_session, running_session
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
@@ -43,17 +43,12 @@ def check_trial(path: Path) -> None:
 @pytest.mark.parametrize(("scale", "n", "seed"), PLAN)
 def test_every_trial_completes_beside_two_busy_loops(tmp_path: Path, scale: int, n: int, seed: int) -> None:
     with busy_loops(2):
-        result = blockcopy(
-            "run",
+        result = run_session(
             "configs/ci.yaml",
-            "--out",
-            str(tmp_path),
-            "--no-view",
-            *overrides(
-                f"session.time_scale={scale}",
-                f"session.trials={trials(n, seed)}",
-                f"roles.participant.seed={seed}",
-            ),
+            tmp_path,
+            f"session.time_scale={scale}",
+            f"session.trials={trials(n, seed)}",
+            f"roles.participant.seed={seed}",
             timeout=2000,  # a backstop only: a trial that stops placing fails after its trial timeout
         )
     assert result.returncode == 0, result.stderr[-3000:]

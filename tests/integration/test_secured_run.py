@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from pki import make_pki
-from sessions import REPO, blockcopy
+from sessions import REPO, run_session
 
 from runtime.launcher import free_port
 from runtime.messages import GameEvent
@@ -35,7 +35,7 @@ def secured(tmp_path: Path, listen: str) -> Path:
 
 def test_a_secured_session_starts_and_completes(tmp_path: Path) -> None:
     config = secured(tmp_path, f"tls/localhost:{free_port()}")
-    result = blockcopy("run", str(config), "--out", str(tmp_path / "out"), "--no-view", timeout=240)
+    result = run_session(config, tmp_path / "out", timeout=240)
     assert result.returncode == 0, result.stderr[-3000:]
     (path,) = sorted((tmp_path / "out").rglob("*.mcap"))
     events = [r.message for r in read_messages(path) if isinstance(r.message, GameEvent)]
@@ -51,10 +51,7 @@ def test_a_router_that_never_listens_is_named(tmp_path: Path) -> None:
         other.listen()
         port = other.getsockname()[1]
         config = secured(tmp_path, f"tls/127.0.0.1:{port}")
-        result = blockcopy(
-            "run", str(config), "--out", str(tmp_path / "out"), "--no-view",
-            "--set", "session.startup_timeout_s=5", timeout=120,
-        )  # fmt: skip
+        result = run_session(config, tmp_path / "out", "session.startup_timeout_s=5", timeout=120)
     assert result.returncode != 0
     assert f"127.0.0.1:{port}" in result.stderr, result.stderr[-2000:]
     assert "Traceback" not in result.stderr, result.stderr[-2000:]

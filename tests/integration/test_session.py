@@ -13,7 +13,7 @@ from pathlib import Path
 import jsonschema
 import pytest
 from mcap.reader import make_reader
-from sessions import REPO, blockcopy, running_session
+from sessions import REPO, run_session, running_session
 
 from runtime.messages import GameEvent, HandleEvent
 from runtime.recording import read_messages, read_metadata
@@ -36,7 +36,7 @@ def ci_session(
 ) -> tuple[subprocess.CompletedProcess[str], float, Path]:
     out = tmp_path_factory.mktemp("ci")
     t0 = time.monotonic()
-    result = blockcopy("run", "configs/ci.yaml", "--out", str(out), "--no-view")
+    result = run_session("configs/ci.yaml", out)
     return result, time.monotonic() - t0, out
 
 
@@ -164,7 +164,7 @@ def test_recording_opens_in_foxglove_reader(
 
 def test_ci_natnet_session_completes_a_full_trial(tmp_path: Path) -> None:
     """Motion capture through real NatNet UDP: simulated → our NatNet server → our client → zenoh."""
-    result = blockcopy("run", "configs/ci-natnet.yaml", "--out", str(tmp_path), "--no-view")
+    result = run_session("configs/ci-natnet.yaml", tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     (path,) = tmp_path.rglob("*.mcap")
     events = [r.message for r in read_messages(path) if isinstance(r.message, GameEvent)]

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from sessions import blockcopy, overrides
+from sessions import run_session
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages, read_metadata
@@ -16,14 +16,8 @@ TRIALS = "[" + ", ".join(f"{{name: soak{i}, seed: {100 + i}}}" for i in range(5)
 
 
 def test_ten_session_minutes_without_a_gap(tmp_path: Path) -> None:
-    result = blockcopy(
-        "run",
-        "configs/ci.yaml",
-        "--out",
-        str(tmp_path),
-        "--no-view",
-        *overrides("session.time_scale=10", f"session.trials={TRIALS}"),
-        timeout=400,
+    result = run_session(
+        "configs/ci.yaml", tmp_path, "session.time_scale=10", f"session.trials={TRIALS}", timeout=400
     )
     assert result.returncode == 0, result.stderr[-3000:]
     files = sorted(tmp_path.rglob("*.mcap"))

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sessions import blockcopy, overrides
+from sessions import run_session
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages
@@ -17,14 +17,7 @@ TIMEOUT_S = 60.0  # session seconds: well under a whole trial (about 130 s here)
 
 
 def test_a_trial_longer_than_the_timeout_completes_while_it_keeps_placing(tmp_path: Path) -> None:
-    result = blockcopy(
-        "run",
-        "configs/ci.yaml",
-        "--out",
-        str(tmp_path),
-        "--no-view",
-        *overrides(f"session.trial_timeout_s={TIMEOUT_S}"),
-    )
+    result = run_session("configs/ci.yaml", tmp_path, f"session.trial_timeout_s={TIMEOUT_S}")
     assert result.returncode == 0, result.stderr[-3000:]
     (path,) = tmp_path.rglob("*.mcap")
     events = [r.message for r in read_messages(path) if isinstance(r.message, GameEvent)]
@@ -35,14 +28,7 @@ def test_a_trial_longer_than_the_timeout_completes_while_it_keeps_placing(tmp_pa
 
 def test_a_trial_that_stops_placing_fails_naming_the_placements(tmp_path: Path) -> None:
     """Without a handle no trigger is ever pulled: nothing is placed, and the launcher says so."""
-    result = blockcopy(
-        "run",
-        "configs/ci.yaml",
-        "--out",
-        str(tmp_path),
-        "--no-view",
-        *overrides("session.trial_timeout_s=20", "roles.handle=null"),
-    )
+    result = run_session("configs/ci.yaml", tmp_path, "session.trial_timeout_s=20", "roles.handle=null")
     assert result.returncode != 0
     assert "without progress waiting for trial trial1 to complete" in result.stderr, result.stderr[-2000:]
     assert "placed 0/19; no progress from placements" in result.stderr, result.stderr[-2000:]

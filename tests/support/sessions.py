@@ -35,6 +35,15 @@ def overrides(*settings: str) -> list[str]:
     return [flag for s in settings for flag in ("--set", s)]
 
 
+def run_session(
+    config: str | Path, out: Path, *settings: str, timeout: float = 300
+) -> subprocess.CompletedProcess[str]:
+    """Run ``blockcopy run CONFIG --out OUT --no-view`` with ``--set`` overrides to the end."""
+    return blockcopy(
+        "run", str(config), "--out", str(out), "--no-view", *overrides(*settings), timeout=timeout
+    )
+
+
 @dataclass
 class RunningSession:
     """A ``blockcopy run`` in progress."""
