@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import msgspec
+import numpy as np
 
 from runtime.messages import ClockOffset
 from runtime.recording import RecordedMessage, read_messages, read_metadata
@@ -98,16 +99,19 @@ class ClockCorrection:
                 marks.setdefault(rec.message.role, []).append((log_ns, rec.message))
         for role_marks in marks.values():
             role_marks.sort(key=lambda lm: lm[0])
+        by_steps = self._offsets_by_step(records, logs_ns, marks)
         applied = {role: line.first_previous_ns for role, line in self.timelines.items()}
         out = []
-        for rec, log_ns in zip(records, logs_ns, strict=True):
+        for index, (rec, log_ns) in enumerate(zip(records, logs_ns, strict=True)):
             m = rec.message
             if isinstance(m, ClockOffset):
                 applied[m.role] = m.offset_ns  # it was stamped after its offset was applied
             role = self.owner(rec.key)
             if role is not None:
                 used = applied[role]
-                if not isinstance(m, ClockOffset):
+                if index in by_steps:
+                    used = by_steps[index]
+                elif not isinstance(m, ClockOffset):
                     used = self._offset_used(marks[role], m.t_ns, log_ns, used)
                 m = msgspec.structs.replace(m, t_ns=m.t_ns + self.shift_ns(role, m.t_ns, used))
             out.append(replace(rec, message=m, publish_time_ns=m.t_ns, log_time_ns=log_ns))
@@ -125,6 +129,50 @@ class ClockCorrection:
                 applied = rec.message.offset_ns
             out.append(rec.log_time_ns + self.shift_ns(RECORDER, rec.log_time_ns, applied))
         return out
+
+    def _offsets_by_step(
+        self,
+        records: Sequence[RecordedMessage],
+        logs_ns: Sequence[int],
+        marks: dict[str, list[tuple[int, ClockOffset]]],
+    ) -> dict[int, int]:
+        """The offset that stamped each sample of a regular stream next to a measurement, from the
+        stream itself: in ``seq`` order its ``t_ns`` step by a steady period, and jump by the clock's
+        step where the offset changed. Unlike the lag, this holds however long a sample took to
+        arrive (a loaded machine delays some by more than half a step). Streams too irregular for
+        the step to stand out are left to :meth:`_offset_used`. Returns record index → offset."""
+        near: dict[tuple[str, int, str], list[int]] = {}  # (role, mark, key) → records next to it
+        mark_logs = {role: [log_ns for log_ns, _ in rm] for role, rm in marks.items()}
+        for index, (rec, log_ns) in enumerate(zip(records, logs_ns, strict=True)):
+            role = self.owner(rec.key)
+            if role is None or role not in mark_logs or isinstance(rec.message, ClockOffset):
+                continue
+            logs = mark_logs[role]
+            i = bisect_right(logs, log_ns)
+            for k in (i - 1, i):
+                if 0 <= k < len(logs) and abs(log_ns - logs[k]) <= BOUNDARY_NS:
+                    near.setdefault((role, k, rec.key), []).append(index)
+        decided: dict[int, int] = {}
+        for (role, k, _), indices in near.items():
+            mark = marks[role][k][1]
+            step = (mark.offset_ns - mark.previous_offset_ns) * self.time_scale
+            if len(indices) < 8 or step == 0:
+                continue
+            indices.sort(key=lambda i: records[i].message.seq)
+            seq = np.array([records[i].message.seq for i in indices], dtype=np.float64)
+            t = np.array([records[i].message.t_ns for i in indices], dtype=np.float64)
+            dseq, dt = np.diff(seq), np.diff(t)
+            if np.any(dseq <= 0):
+                continue  # repeated seq: not one publisher's stream
+            period = float(np.median(dt / dseq))
+            residual = dt - period * dseq  # zero but for jitter, and the step where the clock stepped
+            jitter = float(np.median(np.abs(residual)))
+            j = int(np.argmin(np.abs(residual - step)))
+            if abs(step) <= 8 * jitter or abs(residual[j] - step) >= abs(step) / 4:
+                continue  # no step stands out of this stream's own spread
+            for n, i in enumerate(indices):
+                decided[i] = mark.previous_offset_ns if n <= j else mark.offset_ns
+        return decided
 
     def _offset_used(
         self, marks: list[tuple[int, ClockOffset]], t_ns: int, log_ns: int, by_order_ns: int

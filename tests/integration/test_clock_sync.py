@@ -9,7 +9,6 @@ recording holds samples from before the role's first measurement too, and record
 
 from __future__ import annotations
 
-import statistics
 import subprocess
 import sys
 import time
@@ -20,7 +19,7 @@ import pytest
 from runtime import keys
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
-from runtime.clockcorrect import read_corrected
+from runtime.clockcorrect import BOUNDARY_NS, read_corrected
 from runtime.clocksync import serve_clock
 from runtime.config import load_config_text
 from runtime.launcher import free_port
@@ -29,6 +28,7 @@ from runtime.recording import RecordingWriter
 from runtime.role import SessionInfo
 
 SKEW_NS = 250_000_000
+QUICKEST_NS = 40_000_000  # the quickest of a second's frames reaches the observer within this
 SKEWED_ROLE = """
 import importlib, sys, time
 from pathlib import Path
@@ -90,19 +90,32 @@ def test_skewed_role_is_measured_and_its_samples_corrected(tmp_path: Path) -> No
                 writer.write_raw(key, type_name, payload, recv_ns, decode(payload, MESSAGE_TYPES[type_name]))
 
     (offset,) = [decode(p, ClockOffset) for k, p, _ in received if k == clock_key]
-    assert offset.offset_ns == pytest.approx(-SKEW_NS, abs=5_000_000)
+    # The NTP bound: an offset measured over a round trip is off by at most half of it (a loaded
+    # machine makes the round trip longer), plus a millisecond for the two processes' clock reads.
+    err_ns = offset.rtt_ns // 2 + 1_000_000
+    assert offset.offset_ns == pytest.approx(-SKEW_NS, abs=err_ns)
     assert offset.previous_offset_ns == 0 and pose_key in offset.keys
 
     synced_at = next(i for i, (k, _, _) in enumerate(received) if k == clock_key)
     raw = [(i, decode(p, RigidBodyPose).t_ns, r) for i, (k, p, r) in enumerate(received) if k == pose_key]
+    # How far a frame is stamped ahead of its arrival: the host's skew minus its time on the way,
+    # which a loaded machine makes long (a median 90 ms was seen). The quickest frame is the one
+    # that shows the clock: no frame is ever ahead by more than the skew, and the quickest is close.
     before = [t - r for i, t, r in raw if i < synced_at]
-    after = [t - r for i, t, r in raw if i > synced_at]
-    assert statistics.median(before) == pytest.approx(SKEW_NS, abs=40_000_000)  # stamped 250 ms ahead
-    assert statistics.median(after) == pytest.approx(0, abs=40_000_000)  # corrected live
+    assert SKEW_NS - QUICKEST_NS <= max(before) <= SKEW_NS + 1_000_000
+    # After the measurement the role stamps corrected times. A frame stamped with the old clock just
+    # before the switch may still arrive after the offset (another key): only next to it, where the
+    # reader tells the two apart by the lag.
+    after = [(t, r) for i, t, r in raw if i > synced_at]
+    stale = [t for t, r in after if t - r > err_ns]
+    assert all(abs(t - SKEW_NS - offset.t_ns) <= BOUNDARY_NS for t in stale), (stale, offset.t_ns)
+    fresh = [t - r for t, r in after if t - r <= err_ns]
+    assert fresh, (len(after), stale[:3], [t - r for t, r in after][:10], offset)
+    assert -QUICKEST_NS <= max(fresh) <= err_ns
 
     fixed = [r for r in read_corrected(recording) if r.key == pose_key]
     assert len(fixed) == len(raw)
     lag_ns = [r.log_time_ns - r.message.t_ns for r in fixed]
-    late = [x for x in lag_ns if abs(x) > 60_000_000]
-    assert not late, f"{len(late)} of {len(lag_ns)} samples still off after the correction: {late[:5]}"
-    assert statistics.median(lag_ns) == pytest.approx(0, abs=40_000_000)
+    ahead = [x for x in lag_ns if x < -err_ns]  # an uncorrected sample would be 250 ms ahead
+    assert not ahead, f"{len(ahead)} of {len(lag_ns)} samples still ahead after the correction: {ahead[:5]}"
+    assert min(lag_ns) <= QUICKEST_NS

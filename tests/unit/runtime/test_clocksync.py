@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import msgspec
 import pytest
 
 from runtime import keys
@@ -78,3 +79,26 @@ def test_offsets_are_interpolated_between_measurements() -> None:
 def test_a_recording_without_measurements_is_unchanged() -> None:
     records = [pose(10, 20), pose(30, 40)]
     assert ClockCorrection.from_records(records, 1.0).apply(records) == records
+
+
+@pytest.mark.parametrize("scale", [1.0, 4.0])
+def test_a_regular_stream_is_split_at_its_step_however_late_its_samples_arrive(scale: float) -> None:
+    """A role 250 ms ahead measures its offset while its frames take 150 ms to arrive (a loaded
+    machine): more than half the step, so the lag beside the measurement's own cannot tell which
+    clock stamped a frame; the stream's steady period, stepping by 250 ms at the switch, can."""
+    period, skew = 8_333_333, round(250_000_000 * scale)
+    switch = 60  # frames 0..59 stamped ahead, 60.. on the launcher's clock
+    records, true_t = [], []
+    for n in range(120):
+        true_ns = round(1e9 * scale) + n * period
+        stamped = true_ns + (skew if n < switch else 0)
+        true_t.append(true_ns)
+        late = 150_000_000 if switch - 10 <= n < switch + 10 else 1_000_000
+        msg = pose(stamped, true_ns + late).message
+        records.append(RecordedMessage(POSE, msgspec.structs.replace(msg, seq=n), true_ns + late, stamped, 0))
+    mark_ns = true_t[switch] - period // 2
+    records.append(offset(mark_ns, mark_ns + 1_000_000, -250_000_000, 0))
+    records.sort(key=lambda r: r.log_time_ns)  # the recorder's write order
+    fixed = ClockCorrection.from_records(records, scale).apply(records)
+    got = sorted(r.message.t_ns for r in fixed if r.key == POSE)
+    assert got == true_t
