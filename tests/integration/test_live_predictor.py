@@ -8,7 +8,7 @@ from bisect import bisect_right
 from pathlib import Path
 
 import pytest
-from sessions import blockcopy
+from sessions import blockcopy, running_session, watching_status
 
 from predictor.agreement import offline_agreement
 from runtime.messages import GameState, IntentPrediction, ScreenGaze
@@ -62,23 +62,24 @@ def recent_candidates(
 
 
 def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> None:
-    run = blockcopy(
-        "run",
-        "configs/ci-predictor.yaml",
-        "--out",
-        str(tmp_path),
-        "--no-view",
-        "--set",
+    settings = (
         f"roles.predictor.model={model}",
-        "--set",
         # 2x real time: the gaze comes at 150 Hz. At 4x (300 Hz) a predictor sharing the 2 cores
         # with a CPU-bound job fell to 82 % of the samples predicted (it predicts the newest of a
         # backlog); the count below checks it keeps up, not how fast a loaded machine is.
         "session.time_scale=2",
-        "--set",
         "session.duration_s=60",
     )
-    assert run.returncode == 0, run.stderr[-3000:]
+    with (
+        running_session("configs/ci-predictor.yaml", tmp_path, *settings) as session,
+        watching_status(session, "predictor") as statuses,
+    ):
+        code, stderr = session.finish(timeout_s=300)
+    assert code == 0, stderr[-3000:]
+    assert statuses, "no heartbeat of the predictor was seen"
+    # Samples that waited behind a newer one by more than the predictor's STALE_S are skipped by
+    # design, to catch up, and counted: what a starved process must skip is the machine's, not ours.
+    skipped = max(s.counters.get("predictions_skipped_behind", 0) for s in statuses)
     (path,) = tmp_path.rglob("*.mcap")
     msgs = list(read_messages(path))
     intents = [r.message for r in msgs if isinstance(r.message, IntentPrediction)]
@@ -89,7 +90,10 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     # of what that pace allows. Quiet, a prediction takes about 1 ms against a 6.7 ms period.
     compute_s = statistics.median(i.compute_ns for i in intents) / 1e9
     period_s = 1 / (75.0 * 2)  # the eye tracker's 75 Hz at 2x
-    assert len(intents) >= 0.9 * min(1.0, period_s / compute_s) * len(gaze), (compute_s, len(gaze))
+    due = len(gaze) - skipped
+    assert len(intents) >= 0.9 * min(1.0, period_s / compute_s) * due, (compute_s, len(gaze), skipped)
+    # a sanity bound, so that the share above still says something
+    assert skipped <= 0.5 * len(gaze), f"{skipped} of {len(gaze)} samples skipped: the predictor fell behind"
     states = [r.message for r in msgs if isinstance(r.message, GameState)]
     for i in intents:
         assert i.predicted_id == max(i.candidates, key=lambda c: c.probability).id

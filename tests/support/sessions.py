@@ -12,7 +12,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
+from runtime.messages import RoleStatus
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -113,3 +115,14 @@ def running_session(config: str, out: Path, *settings: str) -> Iterator[RunningS
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@contextmanager
+def watching_status(session: RunningSession, role: str) -> Iterator[list[RoleStatus]]:
+    """Collect ``role``'s heartbeats (its ``@status``, with its counters) while the block runs."""
+    info = session.info
+    settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]
+    statuses: list[RoleStatus] = []
+    with Bus(settings, "observer", session.clock) as bus:
+        bus.subscribe(bus.keys.status(role), RoleStatus, statuses.append)
+        yield statuses
