@@ -10,13 +10,14 @@ cannot hold is counted (``write_failed``) and skipped, and the file stays valid.
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from recorder.recover import RecoveryError, is_finished, recover_in_place
+from recorder.recover import RecoveryError, is_finished, recover, recover_in_place
 from runtime.bus import Bus
 from runtime.keys import GAME_STATE, STREAM_TYPES
 from runtime.messages import (
@@ -54,8 +55,23 @@ def trial_file(session_dir: Path, index: int, name: str) -> Path:
 
 
 def recover_unfinished(session_dir: Path) -> list[Path]:
-    """Recover every recording in ``session_dir`` that a crash left unfinished."""
+    """Recover every recording in ``session_dir`` that a crash left unfinished, including one whose
+    recovery a crash cut short (its original kept as ``<name>.partial``, no ``<name>`` yet: a
+    recorder restarted on a loaded machine was killed again while recovering), and remove the
+    temporary files such a crash leaves."""
     recovered = []
+    for tmp in sorted(session_dir.glob(".*.mcap.*.tmp")):
+        pid = tmp.name.rsplit(".", 2)[-2].split("-")[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            tmp.unlink(missing_ok=True)
+    for partial in sorted(session_dir.glob("*.mcap.partial")):
+        path = partial.with_name(partial.name.removesuffix(".partial"))
+        if not path.exists():
+            log.warning("%s: its recovery was cut short by a crash: recovering it again", path)
+            try:
+                recovered.append(recover(partial, path).output)
+            except RecoveryError as err:
+                log.error("cannot recover %s: %s", partial, err)
     for path in sorted(session_dir.glob("*.mcap")):
         if not is_finished(path):
             log.warning("%s was left unfinished by a crash: recovering it", path)
@@ -64,6 +80,16 @@ def recover_unfinished(session_dir: Path) -> list[Path]:
             except RecoveryError as err:
                 log.error("cannot recover %s: %s", path, err)
     return recovered
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 @dataclass

@@ -4,6 +4,8 @@ prefix of the messages, or exits 2 with one line; it never writes over an input 
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -15,9 +17,10 @@ from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from recorder.recover import RECOVERY_METADATA
+from recorder.role import recover_unfinished
 from runtime.cli import main as cli_main
 from runtime.config import load_config_text
-from runtime.recording import read_messages
+from runtime.recording import read_messages, read_metadata
 from runtime.simulate import run_study, study_jobs
 
 Record = tuple[str, int, bytes]  # topic, log time, data
@@ -185,3 +188,20 @@ def test_a_missing_input_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixtu
         capsys.readouterr().err
         == f"blockcopy: recover: {tmp_path / 'gone.mcap'}: No such file or directory\n"
     )
+
+
+def test_a_recovery_cut_short_by_a_crash_is_done_again_at_restart(recording: Path, tmp_path: Path) -> None:
+    """A recorder restarted on a loaded machine was killed while recovering its predecessor's file:
+    the original had become ``<name>.partial``, ``<name>`` did not exist yet, and a temporary file
+    was left. The next start recovers it and removes the dead recorder's temporary file."""
+    data = recording.read_bytes()
+    (tmp_path / "00-trial1.mcap.partial").write_bytes(data[: len(data) // 2])
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".00-trial1.mcap.{dead.pid}-0badc0de.tmp"
+    stale.write_bytes(data[:100])
+    assert recover_unfinished(tmp_path) == [tmp_path / "00-trial1.mcap"]
+    assert RECOVERY_METADATA in read_metadata(tmp_path / "00-trial1.mcap")
+    assert 0 < len(list(read_messages(tmp_path / "00-trial1.mcap"))) < len(list(read_messages(recording)))
+    assert leftovers(tmp_path) == []
+    assert recover_unfinished(tmp_path) == []  # done once
