@@ -13,7 +13,8 @@ import time
 from pathlib import Path
 
 import pytest
-from sessions import REPO, running_session
+from roles import wait_for
+from sessions import REPO, running_session, watching_status
 
 from runtime.recording import read_messages, read_metadata
 
@@ -33,12 +34,20 @@ def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
     with running_session("configs/ci.yaml", tmp_path, *settings) as session:
         session.wait_for_file("00-trial1.mcap")
         clock, scale = session.clock, float(session.info["time_scale"])  # type: ignore[arg-type]
-        for _ in range(3):
-            time.sleep(rng.uniform(1.0, 4.0))
-            while (pid := session.role_pid("recorder")) is None:  # the restarted one may not be up yet
-                time.sleep(0.05)
-            kills.append(clock.now_ns())
-            os.kill(pid, signal.SIGKILL)
+        with watching_status(session, "recorder") as statuses:
+            for _ in range(3):
+                time.sleep(rng.uniform(1.0, 4.0))
+                while (pid := session.role_pid("recorder")) is None:  # the restarted one may not be up
+                    time.sleep(0.05)
+                # On a loaded machine a restart can take longer than the pause: a kill before the
+                # new recorder has opened its segment leaves nothing to recover. Kill a recording one.
+                wait_for(
+                    lambda: any(s.pid == pid and s.detail == "recording 0" for s in statuses),
+                    60,
+                    f"recorder {pid} to record",
+                )
+                kills.append(clock.now_ns())
+                os.kill(pid, signal.SIGKILL)
         status, stderr = session.finish()
     assert status == 0, stderr[-3000:]
     files = sorted(session.session_json.parent.glob("00-trial1*.mcap"), key=lambda p: p.stat().st_mtime)
