@@ -190,6 +190,7 @@ class Bus:
         self._heartbeat: threading.Thread | None = None
         self._beat_lag = RecentMax(BEAT_LAG_WINDOW_S)
         self._put_since: float | None = None
+        self._put_ended: float | None = None
 
     # --- lifetime ---
     def __enter__(self) -> Bus:
@@ -256,15 +257,20 @@ class Bus:
         try:
             yield
         finally:
-            self._put_since = None
+            self._put_since, self._put_ended = None, time.monotonic()
 
     def loop_age_s(self) -> float:
         """How long the main loop has gone without checking in, not counting a put it waits in."""
         if self._loop_age_s is None:
             return 0.0
-        age = self._loop_age_s()
-        since = self._put_since
-        return max(0.0, age - (time.monotonic() - since)) if since is not None else age
+        age, now = self._loop_age_s(), time.monotonic()
+        since, ended = self._put_since, self._put_ended
+        if since is not None:  # waiting in a put now
+            return max(0.0, age - (now - since))
+        # A put that has just returned: the loop goes on from then. Without this, a heartbeat taken
+        # between a put of seconds (a slow receiver) and the loop's next check-in reported those
+        # seconds as loop age, and a live eye tracker was killed as hung ("silent for 3872 ms").
+        return min(age, now - ended) if ended is not None else age
 
     def set_counts(self, counts: Mapping[str, int]) -> None:
         """Report counters kept elsewhere (a model's own) with the heartbeat, as they are now."""

@@ -37,12 +37,11 @@ def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
         with watching_status(session, "recorder") as statuses:
             for _ in range(3):
                 time.sleep(rng.uniform(1.0, 4.0))
-                while (pid := session.role_pid("recorder")) is None:  # the restarted one may not be up
-                    time.sleep(0.05)
+                pid = session.wait_pid("recorder")  # the restarted one may not be up yet
                 # On a loaded machine a restart can take longer than the pause: a kill before the
                 # new recorder has opened its segment leaves nothing to recover. Kill a recording one.
                 wait_for(
-                    lambda: any(s.pid == pid and s.detail == "recording 0" for s in statuses),
+                    lambda pid=pid: any(s.pid == pid and s.detail == "recording 0" for s in statuses),
                     60,
                     f"recorder {pid} to record",
                 )

@@ -9,7 +9,8 @@ import time
 from pathlib import Path
 
 import pytest
-from sessions import running_session
+from roles import wait_for
+from sessions import running_session, watching_status
 
 from runtime.messages import GameEvent, SessionEvent
 from runtime.recording import read_messages, read_metadata
@@ -28,15 +29,22 @@ def test_killed_hung_and_recorder_crash_are_survived(tmp_path: Path) -> None:
     with running_session("configs/ci.yaml", tmp_path, *settings) as session:
         session.wait_for_file("00-trial1.mcap")
         clock, scale = session.clock, float(session.info["time_scale"])  # type: ignore[arg-type]
-        time.sleep(2)
-        killed_at = clock.now_ns()
-        os.kill(session.role_pid("fusion") or 0, signal.SIGKILL)
-        time.sleep(3)
-        hung_at = clock.now_ns()
-        os.kill(session.role_pid("fusion") or 0, signal.SIGSTOP)  # alive for the OS and zenoh, but silent
-        time.sleep(3)
+        with watching_status(session, "fusion") as fusion:
+            time.sleep(2)
+            first = session.wait_pid("fusion")
+            killed_at = clock.now_ns()
+            os.kill(first, signal.SIGKILL)
+            time.sleep(3)
+            # a loaded machine may take longer than the pause to restart it: stop the new one once it runs
+            second = session.wait_pid("fusion")
+            wait_for(
+                lambda: any(s.pid == second and s.state in ("ready", "running") for s in fusion), 60, "fusion"
+            )
+            hung_at = clock.now_ns()
+            os.kill(second, signal.SIGSTOP)  # alive for the OS and zenoh, but silent
+            time.sleep(3)
         recorder_killed_at = clock.now_ns()
-        os.kill(session.role_pid("recorder") or 0, signal.SIGKILL)
+        os.kill(session.wait_pid("recorder"), signal.SIGKILL)
         status, stderr = session.finish()
     assert status == 0, stderr[-3000:]
     session_dir = session.session_json.parent

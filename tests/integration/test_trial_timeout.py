@@ -13,11 +13,15 @@ from runtime.recording import read_messages
 
 pytestmark = pytest.mark.slow
 
-TIMEOUT_S = 60.0  # session seconds: well under a whole trial (about 130 s here), over any one placement
+#: Session seconds: well under a whole trial (about 130 s), over any one placement. At 2x real time
+#: (not CI's 10x) a machine beside two busy loops keeps up, so a placement takes its usual time.
+TIMEOUT_S = 60.0
 
 
 def test_a_trial_longer_than_the_timeout_completes_while_it_keeps_placing(tmp_path: Path) -> None:
-    result = run_session("configs/ci.yaml", tmp_path, f"session.trial_timeout_s={TIMEOUT_S}")
+    result = run_session(
+        "configs/ci.yaml", tmp_path, "session.time_scale=2", f"session.trial_timeout_s={TIMEOUT_S}"
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     (path,) = tmp_path.rglob("*.mcap")
     events = [r.message for r in read_messages(path) if isinstance(r.message, GameEvent)]

@@ -81,6 +81,17 @@ class RunningSession:
         ).stdout.split()
         return int(out[0]) if len(out) == 1 else None
 
+    def wait_pid(self, role: str, timeout_s: float = 60) -> int:
+        """The pid of ``role`` once there is exactly one (a restarted role may not be up yet); fails
+        with the launcher's output if the session ends first. Never 0: ``os.kill(0, ...)`` would
+        signal the test's own process group."""
+        deadline = time.monotonic() + timeout_s
+        while (pid := self.role_pid(role)) is None:
+            assert self.proc.poll() is None, self.proc.stderr.read()[-3000:] if self.proc.stderr else "ended"
+            assert time.monotonic() < deadline, f"no single {role} process after {timeout_s} s"
+            time.sleep(0.05)
+        return pid
+
     def finish(self, timeout_s: float = 180) -> tuple[int, str]:
         """Wait for the end; (exit status, stderr)."""
         _, stderr = self.proc.communicate(timeout=timeout_s)
@@ -115,6 +126,9 @@ def running_session(config: str, out: Path, *settings: str) -> Iterator[RunningS
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        for pipe in (proc.stdout, proc.stderr):  # left open, a failed test warns in the next one
+            if pipe is not None:
+                pipe.close()
 
 
 @contextmanager
