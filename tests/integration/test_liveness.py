@@ -86,7 +86,7 @@ def test_a_starved_role_lives_and_a_stopped_one_is_caught(tmp_path: Path) -> Non
     stop = threading.Event()
     with running_session("configs/ci.yaml", tmp_path, *settings) as session:
         session.wait_for_file("00-live0.mcap")
-        eyetracker = session.role_pid("eyetracker")
+        eyetracker = session.wait_pid("eyetracker")
         assert eyetracker is not None
         watcher = threading.Thread(target=watch_heartbeats, args=(session.info, "eyetracker", gaps, stop))
         watcher.start()
@@ -99,7 +99,7 @@ def test_a_starved_role_lives_and_a_stopped_one_is_caught(tmp_path: Path) -> Non
         assert session.role_pid("eyetracker") == eyetracker, "the starved eye tracker was replaced"
         clock, scale = session.clock, float(session.info["time_scale"])  # type: ignore[arg-type]
         stopped_at = clock.now_ns()
-        os.kill(session.role_pid("fusion") or 0, signal.SIGSTOP)
+        os.kill(session.wait_pid("fusion"), signal.SIGSTOP)
         status, stderr = session.finish()
     assert status == 0, stderr[-3000:]
     # the starvation was real: the heartbeat went silent for longer than the hang timeout (1 s)

@@ -19,11 +19,21 @@ from runtime.messages import RoleStatus
 REPO = Path(__file__).resolve().parents[2]
 
 
+def cli(*args: str) -> list[str]:
+    """The command line of ``blockcopy ARGS``, run by this interpreter."""
+    return [sys.executable, "-m", "runtime.cli", *args]
+
+
+def run_args(config: str | Path, out: Path, *settings: str) -> list[str]:
+    """``run CONFIG --out OUT --no-view`` with ``--set`` overrides."""
+    return ["run", str(config), "--out", str(out), "--no-view", *overrides(*settings)]
+
+
 def blockcopy(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
     """Run ``blockcopy ARGS`` to the end (offscreen)."""
     env = dict(os.environ, SDL_VIDEODRIVER="dummy")
     return subprocess.run(
-        [sys.executable, "-m", "runtime.cli", *args],
+        cli(*args),
         cwd=REPO,
         env=env,
         capture_output=True,
@@ -41,9 +51,7 @@ def run_session(
     config: str | Path, out: Path, *settings: str, timeout: float = 300
 ) -> subprocess.CompletedProcess[str]:
     """Run ``blockcopy run CONFIG --out OUT --no-view`` with ``--set`` overrides to the end."""
-    return blockcopy(
-        "run", str(config), "--out", str(out), "--no-view", *overrides(*settings), timeout=timeout
-    )
+    return blockcopy(*run_args(config, out, *settings), timeout=timeout)
 
 
 @dataclass
@@ -103,17 +111,7 @@ def running_session(config: str, out: Path, *settings: str) -> Iterator[RunningS
     """Start ``blockcopy run CONFIG --out OUT`` with ``--set`` overrides; killed if left running."""
     env = dict(os.environ, SDL_VIDEODRIVER="dummy")
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "runtime.cli",
-            "run",
-            config,
-            "--out",
-            str(out),
-            "--no-view",
-            *overrides(*settings),
-        ],
+        cli(*run_args(config, out, *settings)),
         cwd=REPO,
         env=env,
         stdout=subprocess.PIPE,
