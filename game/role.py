@@ -19,6 +19,7 @@ directory).
 from __future__ import annotations
 
 import logging
+import math
 import os
 import queue
 import time
@@ -55,7 +56,8 @@ Input = TipPosition | HandleEvent | IntentPrediction
 
 #: Longest the main loop waits for input, real seconds: bounds how late it sees controls and stop.
 MAX_WAIT_S = 0.05
-#: Longest a handle event waits for a tip sample as new as it (real seconds), e.g. with no tip stream.
+#: Real seconds without a tip sample after which the tip stream counts as silent: a handle event then
+#: no longer waits for a tip sample as new as it (no tip stream, or fusion has stopped).
 HANDLE_HOLD_S = 0.5
 
 
@@ -87,7 +89,9 @@ class TrialRunner:
         self._start_ns = 0
         self._tip: TipPosition | None = None
         self._tip_horizon_ns = -(1 << 62)  # the newest tip sample's t_ns
-        self._held: list[tuple[float, HandleEvent]] = []  # (arrival, event) waiting for the tip
+        self._tip_arrived_s = -math.inf  # when the newest tip sample arrived, monotonic seconds
+        self._tips_live = False  # a tip sample arrived within HANDLE_HOLD_S
+        self._held: list[HandleEvent] = []  # waiting for a tip sample as new as them
         self._predicted: dict[str, str | None] = {}
 
     def start_trial(self, trial: int, seed: int, t_ns: int) -> None:
@@ -105,23 +109,27 @@ class TrialRunner:
     def feed(self, inputs: list[Input], now_s: float | None = None) -> None:
         """Apply ``inputs`` in ``t_ns`` order, publishing the events they cause.
 
-        A handle event waits until a tip sample at least as new as it has arrived (or until it
-        has waited :data:`HANDLE_HOLD_S` of real time), so a pick or place is decided with the tip
-        where it was at the event's time whatever the two streams' latencies: the same inputs
-        always give the same events, live and in a replay. ``now_s``: the monotonic clock.
+        A handle event waits until a tip sample at least as new as it has arrived, however late
+        (a loaded machine or a fast replay can put fusion seconds behind the handle), so a pick or
+        place is decided with the tip where it was at the event's time whatever the two streams'
+        latencies: the same inputs always give the same events, live and in a replay. It waits
+        only while the tip stream is live: once no tip sample has arrived for
+        :data:`HANDLE_HOLD_S` of real time (no tip stream, fusion stopped), it is applied with the
+        tip last known. ``now_s``: the monotonic clock.
         """
         now_s = time.monotonic() if now_s is None else now_s
         for msg in inputs:
             if isinstance(msg, TipPosition):
                 self._tip_horizon_ns = max(self._tip_horizon_ns, msg.t_ns)
-        arrived = [(now_s, msg) for msg in inputs]
-        ordered = sorted([*self._held, *arrived], key=lambda a: (a[1].t_ns, isinstance(a[1], HandleEvent)))
+                self._tip_arrived_s = now_s
+        self._tips_live = now_s - self._tip_arrived_s < HANDLE_HOLD_S
+        ordered = sorted([*self._held, *inputs], key=lambda m: (m.t_ns, isinstance(m, HandleEvent)))
         self._held = []
-        for since_s, msg in ordered:
+        for msg in ordered:
             if isinstance(msg, HandleEvent) and (
-                self._held or (msg.t_ns > self._tip_horizon_ns and now_s - since_s < HANDLE_HOLD_S)
+                self._held or (self._tips_live and msg.t_ns > self._tip_horizon_ns)
             ):
-                self._held.append((since_s, msg))
+                self._held.append(msg)
             else:
                 self._apply(msg)
 
@@ -137,8 +145,12 @@ class TrialRunner:
             self._predicted[msg.action] = msg.predicted_id
 
     def step(self, t_ns: int) -> None:
+        """Finish the animations due by ``t_ns``; while the tip stream is live, only those due by
+        its newest sample: an animation's end can decide with the tip (a release made while the
+        gripper was closing places where the tip is when it has closed), so it must see the tip
+        of its own time, not one fusion has not yet delivered."""
         if self.active and self.engine is not None:
-            self._emit(self.engine.step(t_ns))
+            self._emit(self.engine.step(min(t_ns, self._tip_horizon_ns) if self._tips_live else t_ns))
 
     def state(self, t_ns: int) -> GameState:
         """The game as it looks at ``t_ns``."""

@@ -23,10 +23,16 @@ def status(loop_age_ms: int = 0, beat_lag_ms: int = 0) -> RoleStatus:
 
 @pytest.fixture
 def child() -> Iterator[subprocess.Popen[bytes]]:
-    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    """A process asleep: it has finished starting (which uses CPU) before the test looks at it."""
+    p = subprocess.Popen(
+        [sys.executable, "-c", "import time; print('asleep', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE,
+    )
+    assert p.stdout is not None and p.stdout.readline() == b"asleep\n"
     yield p
     p.kill()
     p.wait()
+    p.stdout.close()
 
 
 def test_a_stopped_process_is_hung_a_sleeping_one_is_not(child: subprocess.Popen[bytes]) -> None:
