@@ -25,8 +25,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def synthetic_study(root: Path) -> Path:
-    sys.path.insert(0, str(REPO / "tests" / "unit" / "predictor"))
-    from predictor_synthetic import write_study
+    sys.path.insert(0, str(REPO))  # a script: the repository is not on its path
+    from tests.support.predictor_synthetic import write_study
 
     write_study(root, participants=16, trials=3, seed=0)
     return root

@@ -33,7 +33,11 @@ REPO = Path(__file__).resolve().parents[1]
 def blockcopy(*args: str) -> None:
     env = dict(os.environ, SDL_VIDEODRIVER="dummy")
     subprocess.run(
-        [sys.executable, "-m", "runtime.cli", *args], cwd=REPO, env=env, check=True, stdout=subprocess.DEVNULL
+        [sys.executable, "-m", "blockcopy.cli", *args],
+        cwd=REPO,
+        env=env,
+        check=True,
+        stdout=subprocess.DEVNULL,
     )
 
 

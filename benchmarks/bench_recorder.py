@@ -34,7 +34,7 @@ def run_step(rate: int, seconds: float) -> tuple[int, int, int, float]:
             [
                 sys.executable,
                 "-m",
-                "runtime.cli",
+                "blockcopy.cli",
                 "run",
                 "configs/stress.yaml",
                 "--out",

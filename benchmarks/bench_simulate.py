@@ -1,6 +1,6 @@
 """Batch simulation speed: session time simulated per second of wall time.
 
-Runs ``runtime.simulate`` (the code behind ``blockcopy simulate``) on 4 participants × 1 trial, or
+Runs ``blockcopy.simulate`` (the code behind ``blockcopy simulate``) on 4 participants × 1 trial, or
 on the paper's whole study (16 × 3) with ``--full``, into a temporary directory, and prints the
 wall time, the study time simulated and their ratio (the multiple of real time).
 
@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from runtime.simulate import TrialDone, base_config, run_study, study_jobs
+from blockcopy.simulate import TrialDone, base_config, run_study, study_jobs
 
 
 def bench(participants: int, trials: int, workers: int) -> tuple[float, float, int]:

@@ -14,14 +14,17 @@ from runtime.config import robot_geometry, screen_geometry
 from runtime.messages import GazeRay, GazeSegment, SessionControl, TipSegment
 from runtime.role import RoleContext
 
-#: The simulated tracker's clock (µs since it booted, as Tobii's device clock) starts before ours.
-SIM_DEVICE_OFFSET_NS = 500_000_000_000
-
 
 def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     from devices.participant.model import load_population
     from devices.participant.tracks import GazeTrack, TipTrack
-    from devices.simulated import SimulatedEyeTracker, SimulatedMocap
+    from devices.simulated import (
+        EYETRACKER_DEVICE_OFFSET_NS,
+        SimulatedEyeTracker,
+        SimulatedMocap,
+        eyetracker_seed,
+        mocap_seed,
+    )
 
     cfg = ctx.config.roles.eyetracker
     participant = ctx.config.roles.participant
@@ -32,8 +35,10 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     faults = load_population(participant.profile).draw_for(seed).tracker_faults()
     screen, robot = screen_geometry(ctx.config), robot_geometry(ctx.config)
     gaze, tip = GazeTrack(), TipTrack()
-    mocap = SimulatedMocap(screen, robot, seed=1000 + seed)
-    tracker = SimulatedEyeTracker(screen, robot, participant.eye_position_mm, faults, seed=2000 + seed)
+    mocap = SimulatedMocap(screen, robot, seed=mocap_seed(seed))
+    tracker = SimulatedEyeTracker(
+        screen, robot, participant.eye_position_mm, faults, seed=eyetracker_seed(seed)
+    )
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_GAZE), GazeSegment, gaze.add)
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, tip.add)
     pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
@@ -50,7 +55,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         pub.publish(
             GazeRay(
                 t_ns=t,
-                device_t_ns=t + SIM_DEVICE_OFFSET_NS,
+                device_t_ns=t + EYETRACKER_DEVICE_OFFSET_NS,
                 origin_mm=origin,
                 direction=direction,
                 valid=valid,

@@ -15,11 +15,11 @@ from runtime.bus import Bus
 from runtime.messages import HandleCommand, HandleEvent
 from runtime.role import RoleContext
 
-SIM_DEVICE_OFFSET_NS = 250_000_000_000
-
 
 def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     """Each command becomes an event at its planned time (the participant plans slightly ahead)."""
+    from devices.simulated import HANDLE_DEVICE_OFFSET_NS
+
     pending: list[tuple[int, int, HandleCommand]] = []
     lock = threading.Lock()
     arrived = threading.Event()
@@ -50,7 +50,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         t = max(due[0], 0)
         if now - due[0] > 20_000_000:
             bus.count("late_commands")
-        pub.publish(HandleEvent(t_ns=t, device_t_ns=t + SIM_DEVICE_OFFSET_NS, kind=due[2].kind))
+        pub.publish(HandleEvent(t_ns=t, device_t_ns=t + HANDLE_DEVICE_OFFSET_NS, kind=due[2].kind))
     return 0
 
 

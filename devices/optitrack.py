@@ -14,23 +14,22 @@ from runtime.config import robot_geometry, screen_geometry
 from runtime.messages import RigidBodyPose, TipSegment
 from runtime.role import RoleContext
 
-#: The simulated Motive clock starts this long before the session (device timestamps differ).
-SIM_DEVICE_OFFSET_NS = 1_000_000_000_000
-
 
 def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     from devices.participant.tracks import TipTrack
-    from devices.simulated import SimulatedMocap, simulated_pose
+    from devices.simulated import MOCAP_DEVICE_OFFSET_NS, SimulatedMocap, mocap_seed, simulated_pose
 
     cfg = ctx.config.roles.optitrack
     assert cfg is not None
     track = TipTrack()
-    mocap = SimulatedMocap(screen_geometry(ctx.config), robot_geometry(ctx.config), seed=_seed(ctx))
+    mocap = SimulatedMocap(
+        screen_geometry(ctx.config), robot_geometry(ctx.config), seed=mocap_seed(participant_seed(ctx))
+    )
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, track.add)
     if cfg.transport == "natnet":
         from devices.natnet_role import run_loopback
 
-        return run_loopback(ctx, bus, lambda t: mocap.sample(track, t), SIM_DEVICE_OFFSET_NS)
+        return run_loopback(ctx, bus, lambda t: mocap.sample(track, t), MOCAP_DEVICE_OFFSET_NS)
     pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
     name = str(cfg.rigid_body)
     body_id = cfg.rigid_body if isinstance(cfg.rigid_body, int) else 1
@@ -41,15 +40,15 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         t = ticker.wait()
         position, orientation, valid = mocap.sample(track, t)
         pub.publish(
-            simulated_pose(t, frame, body_id, name, position, orientation, valid, SIM_DEVICE_OFFSET_NS)
+            simulated_pose(t, frame, body_id, name, position, orientation, valid, MOCAP_DEVICE_OFFSET_NS)
         )
         frame += 1
     return 0
 
 
-def _seed(ctx: RoleContext) -> int:
+def participant_seed(ctx: RoleContext) -> int:
     p = ctx.config.roles.participant
-    return 1000 + (p.seed if p is not None else 0)
+    return p.seed if p is not None else 0
 
 
 def run_natnet(ctx: RoleContext, bus: Bus) -> int:

@@ -1,23 +1,12 @@
 """Replay: device samples taken from a recording instead of a device, at their original timing.
 
-Two parts:
-
-- :func:`replay_stream` is the ``replay`` backend of the optitrack, eyetracker and handle roles.
-  The role reads its stream (the channel ending in ``/<role>/<stream>``) from the recording at
-  ``roles.<role>.replay.file`` and, at each ``start_trial``, republishes every sample at its
-  original time relative to the trial's start, stamped ``t_ns = start + (t_ns_recorded -
-  start_recorded)``, with ``replayed`` true and new ``seq`` numbers (``device_t_ns`` and every other
-  field are kept as recorded). Since ``t_ns`` is session time, a session at ``time_scale`` N replays
-  N times faster by itself.
-- :func:`replay_main` is ``blockcopy replay FILE.mcap [--speed N]``: a session whose device roles
-  are replay backends of FILE, built from the config the recording carries (its metadata, else its
-  ``config.yaml`` attachment) with the recorded trial (name, seed) as the only trial, no simulated
-  participant, ``time_scale`` N, and ``duration_s`` the recording's length plus 1 s of real time:
-  every recorded sample is replayed and the roles downstream (fusion, game, predictor, recorder)
-  finish with the last ones before the trial ends. The game plays the trial again from the same
-  seed and the same tip and handle events, so it makes the same picks and places, provided that
-  the game and fusion combine their input streams by ``t_ns`` rather than by arrival order
-  (``docs/devices-manual-replay.md``).
+:func:`replay_stream` is the ``replay`` backend of the optitrack, eyetracker and handle roles. The
+role reads its stream (the channel ending in ``/<role>/<stream>``) from the recording at
+``roles.<role>.replay.file`` and, at each ``start_trial``, republishes every sample at its original
+time relative to the trial's start, stamped ``t_ns = start + (t_ns_recorded - start_recorded)``,
+with ``replayed`` true and new ``seq`` numbers (``device_t_ns`` and every other field are kept as
+recorded). Since ``t_ns`` is session time, a session at ``time_scale`` N replays N times faster by
+itself. The session that replays a recording (``blockcopy replay``) is :mod:`blockcopy.replay`.
 
 **The trial's start.** In the recording it is the game's ``trial_start`` event; without one, the
 launcher's ``trial_start`` event; without that, the first sample of the stream. In the replaying
@@ -33,13 +22,12 @@ after the game was restarted) starts it again from the beginning, ``stop`` ends 
 
 from __future__ import annotations
 
-import json
 import logging
 import queue
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Generic, Literal, TypeVar
+from typing import Generic, Literal, TypeVar
 
 import msgspec
 from mcap.reader import make_reader
@@ -48,30 +36,14 @@ from devices.backends import BackendError
 from runtime import keys
 from runtime.bus import Bus, Publisher
 from runtime.config import (
-    BusSection,
-    EyetrackerRole,
-    HandleRole,
-    OptitrackRole,
-    PredictorRole,
     ReplaySection,
-    RolesSection,
-    SessionConfig,
-    SessionSection,
-    Supervision,
-    TrialConfig,
-    load_config_json,
-    load_config_text,
 )
 from runtime.messages import GameEvent, Message, SessionControl
 from runtime.recording import (
-    CONFIG_ATTACHMENT,
-    SESSION_METADATA,
     RecordingError,
     read_messages,
-    read_metadata,
 )
 from runtime.role import RoleContext
-from runtime.schema import ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -81,20 +53,8 @@ M = TypeVar("M", bound=Message)
 POLL_S = 0.05
 #: Real seconds to wait for the game's ``trial_start`` after ``start_trial`` before using the command.
 GAME_START_WAIT_S = 2.0
-#: Real seconds a replayed trial lasts beyond the recording's last device sample, so that the roles
-#: downstream (fusion, game, recorder) finish with the last samples before the trial ends.
-END_MARGIN_REAL_S = 1.0
 
 StartSource = Literal["game", "launcher", "first_sample"]
-#: ``blockcopy replay``'s status for a file it cannot replay (as ``stats`` and ``evaluate``).
-EXIT_BAD_INPUT = 2
-
-#: The device streams a replay session takes from the recording, with the role section types.
-DEVICE_ROLES: dict[tuple[str, str], type[OptitrackRole | EyetrackerRole | HandleRole]] = {
-    keys.OPTITRACK_POSE: OptitrackRole,
-    keys.EYETRACKER_GAZE: EyetrackerRole,
-    keys.HANDLE_EVENTS: HandleRole,
-}
 
 
 class ReplayError(BackendError):
@@ -304,142 +264,3 @@ def replay_stream(ctx: RoleContext, bus: Bus, role_stream: tuple[str, str], cls:
         if control is None or control.command != "start_trial":
             bus.set_state("running", f"replayed {player.published} samples")
     return 0
-
-
-# --- blockcopy replay ------------------------------------------------------------------------------
-
-
-def session_metadata(path: Path | str) -> dict[str, str]:
-    """The recording's ``blockcopy.session`` metadata; :class:`ReplayError` for a file that is not
-    a readable recording (missing, empty, cut, random bytes, another program's MCAP)."""
-    try:
-        meta = read_metadata(path)
-    except OSError as err:
-        raise ReplayError(f"{path}: cannot read ({err.strerror})") from err
-    except RecordingError as err:
-        raise ReplayError(str(err)) from err
-    if SESSION_METADATA not in meta:
-        raise ReplayError(f"{path}: no {SESSION_METADATA} metadata: not a blockcopy recording")
-    return meta[SESSION_METADATA]
-
-
-def recorded_config(path: Path | str) -> SessionConfig:
-    """The resolved config a recording carries (metadata ``config``, else the attached YAML)."""
-    meta = session_metadata(path)
-    try:
-        if "config" in meta:
-            return load_config_json(meta["config"])
-        with open(path, "rb") as f:
-            for attachment in make_reader(f).iter_attachments():
-                if attachment.name == CONFIG_ATTACHMENT:
-                    text = attachment.data.decode("utf-8", errors="replace")
-                    return load_config_text(text, f"{path}:{CONFIG_ATTACHMENT}")
-    except ConfigError as err:
-        raise ReplayError(f"{path}: the recording's config: {err}") from err
-    except Exception as err:  # the mcap reader raises many types on corrupt input
-        raise ReplayError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
-    raise ReplayError(f"{path}: the recording carries no config (metadata or {CONFIG_ATTACHMENT})")
-
-
-def recorded_trial(path: Path | str) -> TrialConfig:
-    meta = session_metadata(path)
-    try:
-        return TrialConfig(meta["trial_name"], int(meta["seed"]), meta.get("practice") == "true")
-    except (KeyError, ValueError) as err:
-        raise ReplayError(f"{path}: {SESSION_METADATA} metadata has no usable trial_name and seed") from err
-
-
-def recording_span_s(path: Path | str) -> float:
-    """Session seconds from the recording's trial start to its last device sample."""
-    samples, start_ns, _ = read_trial(path, DEVICE_ROLES)
-    ends = [stream[-1].t_ns for stream in samples.values() if stream]
-    return max(0.0, (max(ends, default=start_ns) - start_ns) / 1e9)
-
-
-def replay_roles(roles: RolesSection, path: Path, topics: list[str]) -> RolesSection:
-    """The recording's roles with every recorded device a replay of ``path``, no participant, and
-    every role started here (``launch: local``); the predictor's model cache is this host's default."""
-    changes: dict[str, Any] = {"participant": None}
-    for role_stream, section_type in DEVICE_ROLES.items():
-        role = role_stream[0]
-        section = getattr(roles, role)
-        if section is None and topic_for(topics, role_stream) is None:
-            continue
-        base = section if section is not None else section_type()
-        changes[role] = replace(base, backend="replay", replay=ReplaySection(str(path)))
-    if roles.predictor is not None:
-        changes["predictor"] = replace(roles.predictor, cache_dir=PredictorRole().cache_dir)
-    local = replace(roles, **changes)
-    started_here: dict[str, Any] = {
-        name: replace(section, launch="local")
-        for name in local.enabled()
-        if isinstance(section := getattr(local, name), Supervision)
-    }
-    return replace(local, **started_here)
-
-
-def replay_config(
-    file: Path | str,
-    speed: float,
-    session_id: str | None = None,
-    connect: list[str] | None = None,
-    screenshot: str | None = None,
-) -> SessionConfig:
-    """The session that replays the trial recorded in ``file`` at ``speed`` times real time.
-
-    The recording says what to replay (screen, robot, game rules, roles), never where to write or
-    what to bind: a file someone sends you is not trusted with that. The output directory is
-    ``session.output_dir``'s default (``blockcopy replay --out`` overrides it), the screenshot is
-    ``screenshot`` (none by default), and the bus is this host's default (a free loopback port, no
-    multicast scouting, no security section) connected to ``connect``.
-    """
-    path = Path(file).resolve()
-    config = recorded_config(path)
-    topics = recorded_topics(path)
-    span_s = recording_span_s(path)
-    session = replace(
-        config.session,
-        session_id=session_id,
-        time_scale=speed,
-        trials=[recorded_trial(path)],
-        duration_s=span_s + END_MARGIN_REAL_S * speed,
-        output_dir=SessionSection().output_dir,
-    )
-    game = replace(config.game, screenshot=screenshot)
-    bus = BusSection(connect=list(connect or []))
-    roles = replay_roles(config.roles, path, topics)
-    built = replace(config, session=session, game=game, bus=bus, roles=roles)
-    # The typed constructor checks every value (speed's range, the session id) as for a file.
-    checked = load_config_json(json.dumps(built.to_plain()))
-    return replace(checked, source=f"replay of {path}")
-
-
-def replay_main(
-    file: Path,
-    speed: float,
-    session_id: str | None = None,
-    connect: list[str] | None = None,
-    *,
-    out_dir: Path | None = None,
-    screenshot: Path | None = None,
-    view: bool | None = False,
-) -> int:
-    """``blockcopy replay FILE --speed N``: run the replay session; 0 when its trial completed, 2
-    (with the reason logged) when FILE cannot be replayed."""
-    from runtime.launcher import Launcher
-
-    try:
-        config = replay_config(file, speed, session_id, connect, str(screenshot) if screenshot else None)
-    except (ReplayError, ConfigError) as err:
-        log.error("replay: %s", err)
-        return EXIT_BAD_INPUT
-    launcher = Launcher(config, out_dir=out_dir, view=view)
-    log.info("replaying %s at %g× as session %s", file, speed, launcher.session_id)
-    result = launcher.run()
-    for failure in result.failures:
-        log.error("%s", failure)
-    print(f"replay session {launcher.session_id}: {result.completed_trials}/1 trials")
-    print(f"recordings in {result.session_dir}")
-    for path in result.recordings:
-        print(f"  {path}")
-    return result.exit_code

@@ -42,6 +42,26 @@ Quat = tuple[float, float, float, float]
 Draw = Callable[[np.random.Generator], float]
 IntArray = NDArray[np.int64]
 
+# --- what the live simulated backends and the batch simulator share -------------------------------
+
+#: How far each simulated device's own clock reads ahead of the session's (device timestamps differ
+#: from session time, as real devices' do): the Motive clock started before the session, the
+#: tracker's clock (µs since it booted, as Tobii's) and the handle's too.
+MOCAP_DEVICE_OFFSET_NS = 1_000_000_000_000
+EYETRACKER_DEVICE_OFFSET_NS = 500_000_000_000
+HANDLE_DEVICE_OFFSET_NS = 250_000_000_000
+
+
+def mocap_seed(participant_seed: int) -> int:
+    """The seed of the motion-capture model (the OptiTrack's, and the eye tracker's own copy of
+    the hand's pose) for a participant of ``participant_seed``."""
+    return 1000 + participant_seed
+
+
+def eyetracker_seed(participant_seed: int) -> int:
+    """The seed of the eye-tracker model's faults for a participant of ``participant_seed``."""
+    return 2000 + participant_seed
+
 
 class PointTrack2(Protocol):
     """A 2-D point over time, e.g. :class:`devices.participant.tracks.GazeTrack`."""

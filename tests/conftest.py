@@ -1,6 +1,2 @@
-"""Shared test set-up: helpers in tests/support are importable from every test."""
-
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent / "support"))
+"""Shared test set-up. Helpers live in the ``tests.support`` package (pytest puts the repository
+on the path: ``pythonpath`` in ``pyproject.toml``)."""

@@ -25,7 +25,7 @@ SETUPS = (("head_mounted", "head-mounted"), ("remote", "remote"))
 
 
 def blockcopy(*args: str) -> None:
-    subprocess.run([sys.executable, "-m", "runtime.cli", *args], cwd=REPO, check=True)
+    subprocess.run([sys.executable, "-m", "blockcopy.cli", *args], cwd=REPO, check=True)
 
 
 def evaluate(recordings: Path, out: Path, **kw: Any) -> dict[str, Any]:

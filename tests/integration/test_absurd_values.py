@@ -13,7 +13,6 @@ from pathlib import Path
 import msgspec
 import numpy as np
 import pytest
-from roles import RoleProcess, role_process, wait_for
 
 from devices.fusion import Fusion
 from runtime import keys
@@ -21,6 +20,7 @@ from runtime.config import load_config_text, robot_geometry, screen_geometry
 from runtime.geometry import body_pose_for_tip, look_rotation, matrix_to_quat
 from runtime.messages import GameEvent, GazeRay, Message, RigidBodyPose, ScreenGaze, encode
 from runtime.recording import read_messages, read_metadata
+from tests.support.roles import RoleProcess, role_process, wait_for
 
 pytestmark = pytest.mark.slow
 

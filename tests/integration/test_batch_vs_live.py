@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
+from blockcopy.simulate import run_study, study_jobs
 from runtime.config import load_config
 from runtime.recording import read_metadata
-from runtime.simulate import run_study, study_jobs
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
@@ -33,7 +33,16 @@ def channels(path: Path) -> dict[str, tuple[str, bytes]]:
 def test_batch_recording_has_the_live_channels_schemas_and_metadata(tmp_path: Path) -> None:
     live_out, batch_out = tmp_path / "live", tmp_path / "batch"
     result = subprocess.run(
-        [sys.executable, "-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(live_out), "--no-view"],
+        [
+            sys.executable,
+            "-m",
+            "blockcopy.cli",
+            "run",
+            "configs/ci.yaml",
+            "--out",
+            str(live_out),
+            "--no-view",
+        ],
         capture_output=True,
         text=True,
         timeout=180,

@@ -17,12 +17,12 @@ import time
 import msgspec
 import pytest
 import zenoh
-from roles import free_port, wait_for
-from samples import sample_message
 
 from runtime.bus import Bus, BusSettings, zenoh_config
 from runtime.clock import SessionClock
 from runtime.messages import RigidBodyPose
+from tests.support.roles import free_port, wait_for
+from tests.support.samples import sample_message
 
 pytestmark = pytest.mark.slow
 

@@ -10,8 +10,6 @@ from pathlib import Path
 
 import msgspec
 import pytest
-from samples import SAMPLES
-from sessions import running_session
 
 from runtime import keys
 from runtime.bus import Bus, BusSettings
@@ -26,6 +24,8 @@ from runtime.messages import (
     encode,
 )
 from runtime.recording import read_messages, read_metadata
+from tests.support.samples import SAMPLES
+from tests.support.sessions import running_session
 
 pytestmark = pytest.mark.slow
 

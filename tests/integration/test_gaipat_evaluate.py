@@ -11,11 +11,11 @@ from __future__ import annotations
 import json
 
 import pytest
-from testdata import GAIPAT_DIR, requires_gaipat
 
 from devices.gaipat import import_gaipat_main
 from predictor.cli import evaluate_main
 from predictor.gaipat_rules import GAIPAT_SIGMA_MM
+from tests.support.testdata import GAIPAT_DIR, requires_gaipat
 
 DATA = GAIPAT_DIR
 #: Three remote and three head-mounted participants, sitting and standing.

@@ -16,12 +16,12 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from testdata import GAIPAT_DIR, requires_gaipat
 
 from devices.gaipat import import_gaipat, import_gaipat_main
 from devices.gaipat.importer import SUMMARY_FILE
 from runtime.messages import GameEvent, ScreenGaze
 from runtime.recording import read_messages, read_metadata
+from tests.support.testdata import GAIPAT_DIR, requires_gaipat
 
 DATA = GAIPAT_DIR
 REMOTE, HEAD_MOUNTED = "6581999", "21053630"

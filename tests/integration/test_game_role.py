@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from roles import free_port, wait_for
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
@@ -21,6 +20,7 @@ from runtime.config import load_config_text
 from runtime.keys import FUSION_TIP, GAME_EVENTS, GAME_STATE, HANDLE_EVENTS, SessionKeys
 from runtime.messages import GameEvent, GameState, HandleEvent, RoleStatus, SessionControl, TipPosition
 from runtime.role import SessionInfo
+from tests.support.roles import free_port, wait_for
 
 TIME_SCALE = 2.0
 STATE_RATE_HZ = 60.0

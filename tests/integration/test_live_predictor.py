@@ -8,11 +8,11 @@ from bisect import bisect_right
 from pathlib import Path
 
 import pytest
-from sessions import blockcopy, running_session, watching_status
 
 from predictor.agreement import offline_agreement
 from runtime.messages import GameState, IntentPrediction, ScreenGaze
 from runtime.recording import read_messages
+from tests.support.sessions import blockcopy, running_session, watching_status
 
 pytestmark = pytest.mark.slow
 

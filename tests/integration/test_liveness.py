@@ -11,13 +11,13 @@ import time
 from pathlib import Path
 
 import pytest
-from load import busy_loops, session_pids, throttled
-from sessions import run_session, running_session
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
 from runtime.messages import GameEvent, RoleStatus, SessionEvent
 from runtime.recording import read_messages, read_metadata
+from tests.support.load import busy_loops, session_pids, throttled
+from tests.support.sessions import run_session, running_session
 
 pytestmark = pytest.mark.slow
 

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from testdata import NATNET_FIXTURES
 
 from devices.natnet.frame import FrameOfData
 from devices.natnet.frame_parts import RigidBody
 from devices.natnet.protocol import decode_packet, encode_packet, peek_message_id
 from runtime.messages import GameEvent, RigidBodyPose
 from runtime.recording import read_messages
+from tests.support.testdata import NATNET_FIXTURES
 
 REPO = Path(__file__).resolve().parents[1].parent
 CLOCK_HZ = 3_312_787  # the fixture server's high-resolution clock
@@ -148,7 +148,7 @@ def recorded_poses(directory: Path) -> list[RigidBodyPose]:
 
 def blockcopy(args: list[str]) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [sys.executable, "-m", "runtime.cli", *args],
+        [sys.executable, "-m", "blockcopy.cli", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

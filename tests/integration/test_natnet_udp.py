@@ -9,7 +9,6 @@ import struct
 from itertools import count
 
 import pytest
-from testdata import NATNET_FIXTURES
 
 from devices.natnet.client import ClientConfig, NatNetClient
 from devices.natnet.convert import pose_from_frame
@@ -20,6 +19,7 @@ from devices.natnet.modeldef import ModelDefinitions, RigidBodyDescription
 from devices.natnet.protocol import decode_packet
 from devices.natnet.sender import default_server_info
 from devices.natnet.server import NatNetServer
+from tests.support.testdata import NATNET_FIXTURES
 
 CLOCK_HZ = 3_312_787
 GROUP = "239.255.42.99"

@@ -13,10 +13,10 @@ import time
 from pathlib import Path
 
 import pytest
-from roles import wait_for
-from sessions import REPO, running_session, watching_status
 
 from runtime.recording import read_messages, read_metadata
+from tests.support.roles import wait_for
+from tests.support.sessions import REPO, running_session, watching_status
 
 TOOL = REPO / "tools" / "mcap-check"
 pytestmark = pytest.mark.slow

@@ -9,10 +9,10 @@ import time
 from pathlib import Path
 
 import pytest
-from sessions import REPO, running_session
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages
+from tests.support.sessions import REPO, running_session
 
 pytestmark = pytest.mark.slow
 
@@ -24,7 +24,7 @@ def test_remote_fusion_role_joins_the_session(tmp_path: Path) -> None:
         time.sleep(1.0)
         assert not list(tmp_path.rglob("*.mcap")), "no trial may start before the remote role is ready"
         joined = subprocess.Popen(
-            [sys.executable, "-m", "runtime.cli", "join", "fusion", str(session_json)], cwd=REPO, env=env
+            [sys.executable, "-m", "blockcopy.cli", "join", "fusion", str(session_json)], cwd=REPO, env=env
         )
         try:
             status, stderr = session.finish(timeout_s=120)

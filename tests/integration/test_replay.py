@@ -85,7 +85,7 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float 
     out = tmp_path_factory.mktemp("replay")
     sets = [a for s in SHORT_TRIAL for a in ("--set", s)]
     original = run(
-        ["-m", "runtime.cli", "run", "configs/ci.yaml", "--out", str(out / "A"), "--no-view", *sets]
+        ["-m", "blockcopy.cli", "run", "configs/ci.yaml", "--out", str(out / "A"), "--no-view", *sets]
     )
     assert original.returncode == 0, original.stderr[-3000:]
     (source,) = (out / "A").rglob("*.mcap")
@@ -95,7 +95,7 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float 
     length_s = (max(r.log_time_ns for r in read_messages(source)) - trials["original"].start_ns) / 1e9
     for speed in SPEEDS:
         script = (
-            "import sys; from pathlib import Path; from devices.replay import replay_main; "
+            "import sys; from pathlib import Path; from blockcopy.replay import replay_main; "
             f"sys.exit(replay_main(Path({str(source)!r}), {speed}, 'replay{int(speed)}', "
             f"out_dir=Path({str(out / 'B')!r})))"
         )

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from pki import make_pki
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
@@ -22,6 +21,7 @@ from runtime.launcher import free_port
 from runtime.role import SessionInfo
 from runtime.router import router_config
 from runtime.security import ClientSecurity, Credentials, client_security
+from tests.support.pki import make_pki
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI")
 

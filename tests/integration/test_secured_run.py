@@ -7,12 +7,12 @@ import shutil
 from pathlib import Path
 
 import pytest
-from pki import make_pki
-from sessions import REPO, run_session
 
 from runtime.launcher import free_port
 from runtime.messages import GameEvent
 from runtime.recording import read_messages
+from tests.support.pki import make_pki
+from tests.support.sessions import REPO, run_session
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl")]
 

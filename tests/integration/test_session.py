@@ -13,10 +13,10 @@ from pathlib import Path
 import jsonschema
 import pytest
 from mcap.reader import make_reader
-from sessions import REPO, run_session, running_session
 
 from runtime.messages import GameEvent, HandleEvent
 from runtime.recording import read_messages, read_metadata
+from tests.support.sessions import REPO, run_session, running_session
 
 pytestmark = pytest.mark.slow
 

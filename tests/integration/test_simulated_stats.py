@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import pytest
 
+from blockcopy.simulate import run_study, study_jobs
 from predictor.stats import measure, summarise
 from runtime.config import load_config_text
-from runtime.simulate import run_study, study_jobs
 
 pytestmark = pytest.mark.slow
 

@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 import pytest
-from sessions import run_session
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages, read_metadata
+from tests.support.sessions import run_session
 
 pytestmark = pytest.mark.slow
 TRIALS = "[" + ", ".join(f"{{name: soak{i}, seed: {100 + i}}}" for i in range(5)) + "]"

@@ -9,11 +9,11 @@ import time
 from pathlib import Path
 
 import pytest
-from roles import wait_for
-from sessions import running_session, watching_status
 
 from runtime.messages import GameEvent, SessionEvent
 from runtime.recording import read_messages, read_metadata
+from tests.support.roles import wait_for
+from tests.support.sessions import running_session, watching_status
 
 pytestmark = pytest.mark.slow
 

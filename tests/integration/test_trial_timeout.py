@@ -6,10 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sessions import run_session
 
 from runtime.messages import GameEvent
 from runtime.recording import read_messages
+from tests.support.sessions import run_session
 
 pytestmark = pytest.mark.slow
 

@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def cli(*args: str) -> list[str]:
     """The command line of ``blockcopy ARGS``, run by this interpreter."""
-    return [sys.executable, "-m", "runtime.cli", *args]
+    return [sys.executable, "-m", "blockcopy.cli", *args]
 
 
 def run_args(config: str | Path, out: Path, *settings: str) -> list[str]:

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from samples import SAMPLES
 
 from devices.fusion import Fusion
 from runtime.config import SessionConfig, robot_geometry, screen_geometry
 from runtime.messages import MAX_ABS_MM, GazeRay, RigidBodyPose
+from tests.support.samples import SAMPLES
 
 CONFIG = SessionConfig()
 POSE = next(s for s in SAMPLES if isinstance(s, RigidBodyPose))

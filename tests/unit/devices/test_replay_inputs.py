@@ -7,14 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from bad_files import KINDS, write_bad_file
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from devices.replay import ReplayError, replay_config
-from runtime.cli import main as cli_main
+from blockcopy.cli import main as cli_main
+from blockcopy.replay import replay_config
+from blockcopy.simulate import run_study, study_jobs
+from devices.replay import ReplayError
 from runtime.config import BusSection, SessionSection, load_config_text
-from runtime.simulate import run_study, study_jobs
+from tests.support.bad_files import KINDS, write_bad_file
 
 #: A short simulated trial whose config names paths and endpoints of the host that recorded it.
 THEIRS = """

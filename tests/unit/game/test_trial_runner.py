@@ -4,7 +4,7 @@ events as long as the same samples arrive, however late the tip stream is behind
 from __future__ import annotations
 
 from game.params import GameParams
-from game.role import HANDLE_HOLD_S, TrialRunner
+from game.runner import HANDLE_HOLD_S, TrialRunner
 from runtime.messages import GameEvent, HandleEvent, TipPosition
 
 MS = 1_000_000

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
-from testdata import NATNET_FIXTURES
+
+from tests.support.testdata import NATNET_FIXTURES
 
 
 @pytest.fixture

@@ -6,7 +6,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
-from testdata import NATNET_FIXTURES
 
 from devices.natnet.convert import latency_ns
 from devices.natnet.frame import FrameOfData
@@ -17,6 +16,7 @@ from devices.natnet.protocol import decode_packet, encode_packet
 from devices.natnet.sender import Connect, Discovery, ServerInfo
 from devices.natnet.simple import EchoRequest, EchoResponse, RequestModelDef
 from devices.natnet.version import NATNET_3_0, Version
+from tests.support.testdata import NATNET_FIXTURES
 
 ALL_FIXTURES = sorted(p.name for p in NATNET_FIXTURES.glob("*.bin"))
 V3 = NATNET_3_0

@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from predictor_synthetic import write_study
+
+from tests.support.predictor_synthetic import write_study
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,6 @@ from pathlib import Path
 import msgspec
 import numpy as np
 import pytest
-from sessions import blockcopy
 
 from predictor.candidates import PickContext, PlaceContext
 from predictor.episodes import load_dataset
@@ -17,6 +16,7 @@ from predictor.rows import build_rows
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, SessionKeys
 from runtime.messages import GameEvent, GameObject, GameState, HeldPiece, ScreenGaze
 from runtime.recording import RecordingWriter
+from tests.support.sessions import blockcopy
 
 MS = 1_000_000
 STOCK = {0: (50.0, 50.0), 1: (50.0, 200.0), 2: (150.0, 50.0), 3: (150.0, 200.0)}

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from blockcopy.cli import main as cli_main
 from predictor.cli import evaluate_main, train_main
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError
@@ -18,7 +19,6 @@ from predictor.evaluate import EvalConfig, evaluate
 from predictor.models import FeatureParams
 from predictor.protocols import splits
 from predictor.workers import worker_count
-from runtime.cli import main as cli_main
 
 MODELS = {"svm", "nearest", "dwell", "boost"}
 

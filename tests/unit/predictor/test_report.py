@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bad_files import KINDS, write_bad_file
 
+from blockcopy.cli import main as cli_main
 from predictor.report import report_main, t_prior_grid
-from runtime.cli import main as cli_main
 from runtime.keys import GAME_EVENTS, GAME_STATE, INTENT_PICK, INTENT_PLACE, SessionKeys
 from runtime.messages import Candidate, GameEvent, GameObject, GameState, HeldPiece, IntentPrediction
 from runtime.recording import RecordingWriter
+from tests.support.bad_files import KINDS, write_bad_file
 
 NS = 1_000_000_000
 MS = 1_000_000

@@ -16,12 +16,12 @@ from mcap.records import Chunk
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from blockcopy.cli import main as cli_main
+from blockcopy.simulate import run_study, study_jobs
 from recorder.recover import RECOVERY_METADATA
 from recorder.role import recover_unfinished
-from runtime.cli import main as cli_main
 from runtime.config import load_config_text
 from runtime.recording import read_messages, read_metadata
-from runtime.simulate import run_study, study_jobs
 
 Record = tuple[str, int, bytes]  # topic, log time, data
 

@@ -9,12 +9,12 @@ from collections.abc import Iterator
 import msgspec
 import pytest
 import zenoh
-from roles import free_port, wait_for
-from samples import sample_message
 
 from runtime.bus import Bus, BusSettings, zenoh_config
 from runtime.clock import SessionClock
 from runtime.messages import MAX_AHEAD_NS, RigidBodyPose, encode
+from tests.support.roles import free_port, wait_for
+from tests.support.samples import sample_message
 
 KEY = "bc/bustest/optitrack/pose"
 

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from runtime.cli import main as cli_main
+from blockcopy.cli import main as cli_main
 from runtime.config import load_config, load_config_json, load_config_text
 from runtime.schema import ConfigError
 

@@ -18,7 +18,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from runtime.cli import main as cli_main
+from blockcopy.cli import main as cli_main
 from runtime.config import MAX_CONFIG_BYTES, ROLE_NAMES, SessionConfig, load_config, load_config_text
 from runtime.schema import ConfigError
 

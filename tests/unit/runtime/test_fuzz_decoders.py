@@ -8,11 +8,11 @@ import json
 import msgspec
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from samples import sample_message
 
 from runtime import messages as m
 from runtime.config import load_config_text
 from runtime.schema import ConfigError
+from tests.support.samples import sample_message
 
 TYPES = sorted(m.MESSAGE_TYPES.values(), key=lambda c: c.__name__)
 json_values = st.recursive(

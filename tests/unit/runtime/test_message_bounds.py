@@ -12,10 +12,10 @@ import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from samples import SAMPLES, sample_message
 
 from runtime import messages as m
 from runtime.recording import RecordingWriter, read_messages
+from tests.support.samples import SAMPLES, sample_message
 
 SEQ_MAX = 2**32 - 1  # MCAP's sequence is a uint32
 INT64 = (-(2**63), 2**63 - 1)

@@ -4,10 +4,10 @@ import json
 
 import jsonschema
 import pytest
-from samples import SAMPLES
 
 from runtime import messages as m
 from runtime.keys import STREAM_TYPES, SessionKeys
+from tests.support.samples import SAMPLES
 
 
 @pytest.mark.parametrize("msg", SAMPLES, ids=lambda x: type(x).__name__)

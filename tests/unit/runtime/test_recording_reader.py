@@ -10,10 +10,10 @@ import pytest
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
-from samples import SAMPLES
 
 from runtime.messages import MESSAGE_TYPES, SCHEMA_PREFIX, decode
 from runtime.recording import RecordedMessage, RecordingError, RecordingWriter, read_messages
+from tests.support.samples import SAMPLES
 
 
 def _library(path: Path, keys: set[str] | None) -> list[RecordedMessage]:

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import msgspec
 import pytest
-from samples import sample_message
 
 from runtime.messages import ScreenGaze
 from runtime.recording import RecordingError, RecordingWriter, read_messages, read_metadata
+from tests.support.samples import sample_message
 
 KEY = "bc/s/fusion/gaze"
 

@@ -54,8 +54,8 @@ def resolve_auto_model(config: SessionConfig) -> SessionConfig:
 
 
 def train_auto_model(config: SessionConfig, model_dir: Path) -> None:
+    from blockcopy.simulate.command import simulate_main
     from predictor.cli import train_main
-    from runtime.simulate import simulate_main
 
     with tempfile.TemporaryDirectory() as tmp:
         config_file = Path(tmp) / "config.yaml"

@@ -22,7 +22,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, args.set or [])
     if config.roles.predictor is not None and config.roles.predictor.model == "auto":
-        from predictor.auto import resolve_auto_model
+        from blockcopy.auto import resolve_auto_model
 
         config = resolve_auto_model(config)
     launcher = Launcher(config, out_dir=args.out, view=None if not args.no_view else False)
@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--workers", type=int, help="processes (default: one per core)")
     sim.set_defaults(
         func=lazy(
-            "runtime.simulate",
+            "blockcopy.simulate.command",
             "simulate_main",
             "participants",
             "trials",
@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--screenshot", type=Path, help="write a PNG of the game's last frame here")
     replay.set_defaults(
         func=lazy(
-            "devices.replay",
+            "blockcopy.replay",
             "replay_main",
             "file",
             "speed",

@@ -8,10 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from runtime.config import load_config_text
-from runtime.messages import GameEvent, HandleEvent, ScreenGaze, TipPosition
-from runtime.recording import SUMMARY_METADATA, read_messages, read_metadata
-from runtime.simulate import (
+from blockcopy.simulate import (
     SimulationError,
     TrialDone,
     participant_seed,
@@ -19,6 +16,9 @@ from runtime.simulate import (
     study_jobs,
     trial_seed,
 )
+from runtime.config import load_config_text
+from runtime.messages import GameEvent, HandleEvent, ScreenGaze, TipPosition
+from runtime.recording import SUMMARY_METADATA, read_messages, read_metadata
 
 
 def simulate(out: Path, seed: int = 0, trials: int = 1, practice: bool = False) -> list[TrialDone]:

@@ -1,0 +1,201 @@
+"""One simulated participant's whole session, composed in one process: the participant, the
+simulated devices (:mod:`blockcopy.simulate.devices`), the game's trial runner and the bus's stand-in
+(:mod:`blockcopy.simulate.channels`), passing between them the message objects that would travel
+on zenoh, with the live roles' semantics:
+
+- the game state is published at ``game.state_rate_hz`` in session time from 0;
+- the game is fed fusion's tip (one per pose) and the handle events (at the commands' ``at_ns``)
+  that have reached it, in ``t_ns`` order, then steps and publishes its state; the participant
+  sees each running state as it arrives and every game event;
+- a trial is prepared (its file opened) 1 s into the session or 0.2 s after the previous trial
+  ended, started 0.2 s later, and ended 0.2 s after ``trial_complete`` (the launcher's pause); a
+  trial in which nothing is placed for ``session.trial_timeout_s`` is abandoned, as live.
+
+The participant publishes every command at least 30 ms ahead of its start, so a device block never
+needs a command that is not yet known.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from blockcopy.simulate.channels import LATENCY_NS, S, SimulatedBus
+from blockcopy.simulate.devices import SimulatedDevices, Ticks
+from blockcopy.simulate.plan import check_config
+from devices.participant.model import SimulatedParticipant, load_population
+from game.runner import TrialRunner, game_params
+from runtime import keys
+from runtime.clocksync import SYNC_PERIOD_S
+from runtime.config import SessionConfig, TrialConfig
+from runtime.messages import GameEvent, GameState
+from runtime.recording import trial_file_name
+
+log = logging.getLogger(__name__)
+
+MS = 1_000_000
+FIRST_PREPARE_NS = 1 * S
+START_AFTER_PREPARE_NS = 200 * MS
+END_AFTER_COMPLETE_NS = 200 * MS
+PREPARE_AFTER_END_NS = 200 * MS
+#: The eye tracker and fusion's gaze are evaluated every this many game states.
+GAZE_BLOCK_STATES = 60
+
+
+@dataclass(frozen=True)
+class TrialDone:
+    """Progress report of one finished trial."""
+
+    participant: str
+    trial_name: str
+    path: str
+    session_s: float
+    messages: int
+    completed: bool
+
+
+class BatchSession:
+    """One simulated participant's whole session, composed in this process."""
+
+    def __init__(self, config: SessionConfig, out_dir: Path, report: Callable[[TrialDone], None]) -> None:
+        check_config(config)
+        r = config.roles
+        assert r.participant is not None
+        self.config, self.report = config, report
+        s = config.session
+        assert s.session_id is not None
+        self.session_dir = out_dir / s.participant / s.session_id
+        seed = r.participant.seed
+        traits = load_population(r.participant.profile).draw_for(seed)
+        self.participant = SimulatedParticipant(
+            traits,
+            seed=seed,
+            screen_width_mm=config.screen.width_mm,
+            screen_height_mm=config.screen.height_mm,
+            eye_position_mm=r.participant.eye_position_mm,
+        )
+        self.bus = SimulatedBus(config)
+        self.devices = SimulatedDevices(config, self.bus, traits)
+        self.runner = TrialRunner(game_params(config), self._on_game_event)
+        self.state_ticks = Ticks(config.game.state_rate_hz)
+        self._complete_ns: int | None = None
+        self._clock_period_ns = round(SYNC_PERIOD_S * s.time_scale * S)  # live: every 5 s of real time
+        self._next_clock_ns = 0
+        self.files: list[Path] = []
+        self.failures: list[str] = []
+
+    def _on_game_event(self, event: GameEvent) -> None:
+        stamped = self.bus.publish(keys.GAME_EVENTS, event)
+        assert isinstance(stamped, GameEvent)
+        self.participant.on_event(stamped)
+        if stamped.kind == "trial_complete":
+            self._complete_ns = stamped.t_ns
+
+    # --- the game and the participant -----------------------------------------------------------
+
+    def _feed_game(self, t_ns: int) -> None:
+        """Every input that has reached the game by ``t_ns``, in ``t_ns`` order."""
+        arrived = self.devices.arrived(t_ns)
+        if arrived:
+            self.runner.feed(arrived, now_s=t_ns / 1e9)  # the game's hold runs on session time
+
+    def _participant(self, state: GameState, t_ns: int) -> None:
+        for command in self.participant.update(state, t_ns):
+            self.devices.command(command)
+
+    # --- trials -------------------------------------------------------------------------------
+
+    def _open(self, index: int, trial: TrialConfig) -> None:
+        cfg = self.config
+        meta = {
+            "study": cfg.session.study,
+            "participant": cfg.session.participant,
+            "session": str(cfg.session.session_id),
+            "trial": str(index),
+            "trial_name": trial.name,
+            "seed": str(trial.seed),
+            "practice": "true" if trial.practice else "false",
+            "source": "batch",
+            "replayed_from": "",
+            "time_scale": "inf",
+            "epoch_ns": "0",
+            "config": cfg.to_json(),
+        }
+        path = self.session_dir / trial_file_name(index, trial.name)
+        self.bus.open(path, meta)
+        self.files.append(path)
+
+    def _close(self, trial: TrialConfig, start_ns: int, end_ns: int) -> None:
+        writer = self.bus.close()
+        messages = sum(s.messages for s in writer.stats.values())
+        completed = self._complete_ns is not None
+        self.report(
+            TrialDone(
+                self.config.session.participant,
+                trial.name,
+                str(writer.path),
+                (end_ns - start_ns) / 1e9,
+                messages,
+                completed,
+            )
+        )
+
+    def run(self) -> list[Path]:
+        """Play every trial of the session; return the recordings written."""
+        self.session_dir.mkdir(parents=True, exist_ok=True)
+        (self.session_dir / "config.yaml").write_text(self.config.to_yaml())
+        trials = self.config.session.trials
+        timeout_ns = round(self.config.session.trial_timeout_s * S)
+        index, stage, due_ns, start_ns, placed = 0, "prepare", FIRST_PREPARE_NS, 0, 0
+        self.bus.session_event(0, "session_start")
+        while index < len(trials):
+            t = self.state_ticks.next_ns
+            self.state_ticks.k += 1
+            if t >= self._next_clock_ns:
+                self.bus.clock_offsets(t)
+                self._next_clock_ns += self._clock_period_ns
+            self.devices.until(t)
+            self._feed_game(t)
+            control = t >= due_ns
+            if control or self.state_ticks.k % GAZE_BLOCK_STATES == 0:
+                self.devices.gaze_until(t)
+                self.bus.flush()
+            if control:
+                trial = trials[index]
+                if stage == "prepare":
+                    self._open(index, trial)
+                    stage, due_ns = "start", t + START_AFTER_PREPARE_NS
+                elif stage == "start":
+                    self._complete_ns = None
+                    self.devices.tracker.start_trial(index)
+                    self.bus.session_event(t, "trial_start", trial.name)
+                    self.runner.start_trial(index, trial.seed, t + LATENCY_NS)
+                    stage, due_ns, start_ns = "run", t + timeout_ns, t
+                elif stage == "run":
+                    self.failures.append(f"{trial.name}: nothing placed for {timeout_ns / S:.0f} s")
+                    log.warning(
+                        "%s %s: abandoned after %.0f s without a placement",
+                        self.config.session.participant,
+                        trial.name,
+                        timeout_ns / S,
+                    )
+                    stage, due_ns = "end", t
+                if stage == "end" and t >= due_ns:
+                    self.bus.session_event(t, "trial_end", trial.name)
+                    self.runner.end_trial()
+                    self._close(trial, start_ns, t)
+                    index, stage, due_ns = index + 1, "prepare", t + PREPARE_AFTER_END_NS
+            self.runner.step(t)
+            state = self.runner.state(t)
+            self.bus.publish(keys.GAME_STATE, state)
+            if stage == "run" and self._complete_ns is not None:
+                stage, due_ns = "end", max(t, self._complete_ns + END_AFTER_COMPLETE_NS)
+            elif stage == "run" and state.placed != placed:
+                due_ns = t + timeout_ns  # the timeout bounds standing still, as in a live session
+            placed = state.placed
+            if state.running:
+                self._participant(state, t + LATENCY_NS)
+        self.bus.session_event(self.state_ticks.next_ns, "session_end")
+        return self.files
