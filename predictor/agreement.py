@@ -2,8 +2,9 @@
 
 For every ``intent/*`` message of a recording, the offline path rebuilds the same window from the
 recording (:func:`predictor.dataset.load_trial`: the gaze on the uniform grid, distances to every
-object) and the same context (the newest game state at or before the gaze sample), scores it with
-the same saved model, and compares the predicted object.
+object) and the same context (the game state the prediction says it was made in, ``state_t_ns``;
+for recordings without it, the newest state at or before the gaze sample), scores it with the same
+saved model, and compares the predicted object.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ def offline_agreement(recording: Path, model_dir: Path, model: str = "svm") -> A
     padded = np.vstack([np.full((w, series.distances_mm.shape[1]), np.nan), series.distances_mm])
     agree = same_action = 0
     for intent in intents:
-        state = states[max(int(np.searchsorted(state_t, intent.t_ns, side="right")) - 1, 0)]
+        context_ns = intent.t_ns if intent.state_t_ns is None else intent.state_t_ns
+        state = states[max(int(np.searchsorted(state_t, context_ns, side="right")) - 1, 0)]
         if not state.running:
             continue
         action = "pick" if state.held is None else "place"

@@ -119,4 +119,5 @@ class LivePredictor:
             predicted_id=predicted,
             compute_ns=time.perf_counter_ns() - t0,
             model=scorer.model,
+            state_t_ns=state.t_ns,
         )

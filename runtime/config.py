@@ -81,7 +81,13 @@ class SessionSection:
         default_factory=default_trials, metadata=doc("trials in order", min_items=1)
     )
     startup_timeout_s: float = field(
-        default=30.0, metadata=doc("real seconds to wait for every role", gt=0, le=3600)
+        default=30.0,
+        metadata=doc(
+            "real seconds a start-up may stand still: no role reporting or getting ready, no role that"
+            " has not yet reported using CPU (docs/supervision.md)",
+            gt=0,
+            le=3600,
+        ),
     )
     hang_timeout_s: float = field(
         default=1.0,

@@ -20,7 +20,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +44,7 @@ from runtime.messages import (
 from runtime.role import SessionInfo
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
-from runtime.supervision import HangJudge
+from runtime.supervision import HangJudge, probe
 
 log = logging.getLogger(__name__)
 
@@ -198,6 +198,7 @@ class Launcher:
             lambda: self.board.state_of(role) in ("ready", "running"),
             self.config.session.startup_timeout_s,
             f"{role} to restart",
+            since=self.startup_progress([role]),
         )
         if self.trial_command is not None:
             if role == "recorder":  # a new segment file for the running trial
@@ -377,7 +378,12 @@ class Launcher:
         if "recorder" in roles:
             if "recorder" not in remote:
                 self.spawn("recorder")
-            self.wait_until(lambda: self.board.state_of("recorder") == "ready", timeout, "the recorder")
+            self.wait_until(
+                lambda: self.board.state_of("recorder") == "ready",
+                timeout,
+                "the recorder",
+                since=self.startup_progress(["recorder"]),
+            )
         for role in roles:
             if role != "recorder" and role not in remote:
                 self.spawn(role)
@@ -385,7 +391,42 @@ class Launcher:
             lambda: all(self.board.state_of(r) in ("ready", "running") for r in roles),
             timeout,
             "every role to be ready (" + ", ".join(roles) + ")",
+            since=self.startup_progress(roles),
         )
+
+    def startup_progress(self, roles: Sequence[str]) -> Callable[[], float]:
+        """When the start-up of ``roles`` last moved, for :meth:`wait_until`'s ``since``: a role
+        reported for the first time or became ready, or a local role that has not yet reported
+        (Python still importing, on a loaded machine for many seconds) used CPU. So
+        ``session.startup_timeout_s`` bounds a start-up standing still, and a role that reports
+        but never gets ready (a tracker that does not answer) has that long from its first report;
+        a slow machine only makes start-up slower."""
+        last = time.monotonic()
+        reported: set[str] = set()
+        ready: set[str] = set()
+        cpu_ns: dict[str, int] = {}
+
+        def since() -> float:
+            nonlocal last
+            now = time.monotonic()
+            for role in roles:
+                if role in self.board.status:  # it reports (since its last start)
+                    if role not in reported:
+                        reported.add(role)
+                        last = now
+                    if self.board.state_of(role) in ("ready", "running") and role not in ready:
+                        ready.add(role)
+                        last = now
+                    continue
+                proc = self.procs.get(role)
+                sample = probe(proc.popen.pid) if proc is not None else None
+                if sample is not None:
+                    if sample.cpu_ns > cpu_ns.get(role, sample.cpu_ns):
+                        last = now
+                    cpu_ns[role] = sample.cpu_ns
+            return last
+
+        return since
 
     def run_trial(self, index: int, name: str, seed: int, practice: bool) -> None:
         control = self.control

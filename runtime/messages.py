@@ -312,7 +312,10 @@ class Candidate(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields
 class IntentPrediction(Message, frozen=True, kw_only=True):
     """What the participant will pick next or where they will place the held piece.
 
-    ``t_ns`` is the ``t_ns`` of the newest gaze sample used.
+    ``t_ns`` is the ``t_ns`` of the newest gaze sample used; ``state_t_ns`` the ``t_ns`` of the game
+    state the prediction was made in (its candidates, the held piece): the newest the predictor had
+    received at or before the gaze sample, which on a loaded machine can be older than the newest
+    the game published by then.
     """
 
     action: Literal["pick", "place"]
@@ -320,6 +323,7 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     predicted_id: str | None
     compute_ns: Count
     model: str = ""
+    state_t_ns: TimeNs | None = None
 
 
 # --- session ---------------------------------------------------------------------------------

@@ -52,15 +52,6 @@ def offered(state: GameState, action: str) -> list[str]:
 LAG_NS = 1_000_000_000
 
 
-def recent_candidates(
-    states: list[GameState], state_t: list[int], intent: IntentPrediction
-) -> list[list[str]]:
-    """What the rules offered in each state of the last ``LAG_NS`` before the intent's sample."""
-    hi = bisect_right(state_t, intent.t_ns)
-    lo = bisect_right(state_t, intent.t_ns - LAG_NS)
-    return [offered(state, intent.action) for state in states[max(lo - 1, 0) : hi]]
-
-
 def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> None:
     settings = (
         f"roles.predictor.model={model}",
@@ -100,13 +91,15 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     state_t = [s.t_ns for s in states]
     paired = [(i, expected_candidates(states, state_t, i)) for i in intents]
     checked = [(sorted(c.id for c in i.candidates), ids) for i, ids in paired if ids is not None]
-    # A prediction may be one state behind the recording (the predictor had not yet received the
-    # newest): it must then match a state of the last LAG_NS before it, never anything else.
-    wrong = [
-        (got, ids)
-        for (got, ids), (i, _) in zip(checked, [p for p in paired if p[1] is not None], strict=True)
-        if got != ids and got not in recent_candidates(states, state_t, i)
-    ]
+    # A prediction may be made in a state older than the recording's newest (the predictor had not
+    # yet received the newest): it names it, and its candidates are exactly what that state offers.
+    by_t = {s.t_ns: s for s in states}
+    wrong = []
+    for i in intents:
+        assert i.state_t_ns is not None and i.state_t_ns in by_t, i
+        assert abs(i.t_ns - i.state_t_ns) <= LAG_NS, (i.t_ns, i.state_t_ns)
+        if sorted(c.id for c in i.candidates) != offered(by_t[i.state_t_ns], i.action):
+            wrong.append(i)
     assert not wrong, wrong[:3]
     assert {len(ids) for _, ids in checked} >= {24, 4}  # every cell to place; a full stock to pick
     assert len(checked) >= 0.98 * len(intents)  # the same share as agreement.same_action below

@@ -12,9 +12,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from runtime.bus import Bus, BusSettings
+import zenoh
+
+from runtime.bus import BusSettings
 from runtime.clock import SessionClock
-from runtime.messages import RoleStatus
+from runtime.keys import SessionKeys
+from runtime.messages import RoleStatus, decode
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -131,10 +134,19 @@ def running_session(config: str, out: Path, *settings: str) -> Iterator[RunningS
 
 @contextmanager
 def watching_status(session: RunningSession, role: str) -> Iterator[list[RoleStatus]]:
-    """Collect ``role``'s heartbeats (its ``@status``, with its counters) while the block runs."""
+    """Collect ``role``'s heartbeats (its ``@status``, with its counters) while the block runs: a
+    passive zenoh subscriber, which publishes nothing (a ``Bus`` would publish its own clock
+    measurements and heartbeats into the session it watches)."""
     info = session.info
     settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]
     statuses: list[RoleStatus] = []
-    with Bus(settings, "observer", session.clock) as bus:
-        bus.subscribe(bus.keys.status(role), RoleStatus, statuses.append)
-        yield statuses
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        statuses.append(decode(sample.payload.to_bytes(), RoleStatus))
+
+    with zenoh.open(settings.zenoh_config()) as z:
+        subscriber = z.declare_subscriber(SessionKeys(settings.session_id).status(role), on_sample)
+        try:
+            yield statuses
+        finally:
+            subscriber.undeclare()
