@@ -6,7 +6,7 @@ fit and its scoring over the whole sweep, and the SVM's matrix-product rate).
 
     .venv/bin/python benchmarks/bench_evaluate.py [RECORDINGS_DIR] [--out DIR]
 
-Without RECORDINGS_DIR a synthetic study (tests/unit/predictor/predictor_synthetic.py) is written to
+Without RECORDINGS_DIR a synthetic study (tests/support/predictor_synthetic.py) is written to
 a temporary directory first (not timed).
 """
 

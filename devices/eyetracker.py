@@ -24,6 +24,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         SimulatedMocap,
         eyetracker_seed,
         mocap_seed,
+        simulated_gaze_ray,
     )
 
     cfg = ctx.config.roles.eyetracker
@@ -52,16 +53,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
         if not valid:
             bus.count("invalid_samples")
-        pub.publish(
-            GazeRay(
-                t_ns=t,
-                device_t_ns=t + EYETRACKER_DEVICE_OFFSET_NS,
-                origin_mm=origin,
-                direction=direction,
-                valid=valid,
-                pupil_mm=pupil,
-            )
-        )
+        pub.publish(simulated_gaze_ray(t, origin, direction, valid, pupil, EYETRACKER_DEVICE_OFFSET_NS))
     return 0
 
 

@@ -29,7 +29,7 @@ from runtime.geometry import (
     gaze_on_screen,
     tip_on_screen,
 )
-from runtime.geometry_many import intersect_many, matvec, quat_to_matrix_many, to_screen_mm_many
+from runtime.geometry_vectorised import intersect_many, matvec, quat_to_matrix_many, to_screen_mm_many
 from runtime.messages import MAX_ABS_MM, GazeRay, RigidBodyPose, ScreenGaze, TipPosition
 from runtime.role import RoleContext
 
@@ -63,6 +63,45 @@ def bounded(*values_mm: float) -> bool:
     return all(abs(v) <= MAX_ABS_MM for v in values_mm)  # False for NaN too
 
 
+def tip_position(
+    t_ns: int, source_seq: int, tip_mm: tuple[float, float, float] | None, seq: int = 0
+) -> TipPosition:
+    """Fusion's tip sample for the pose ``source_seq`` (``None``: no tip), as the live role and the
+    batch simulator both publish it."""
+    if tip_mm is None:
+        return TipPosition(
+            t_ns=t_ns, seq=seq, x_mm=0.0, y_mm=0.0, z_mm=0.0, valid=False, source_seq=source_seq
+        )
+    x, y, z = tip_mm
+    return TipPosition(t_ns=t_ns, seq=seq, x_mm=x, y_mm=y, z_mm=z, valid=True, source_seq=source_seq)
+
+
+def screen_gaze(
+    t_ns: int,
+    source_seq: int,
+    point_mm: tuple[float, float] | None,
+    eye_distance_mm: float | None = None,
+    on_screen: bool = False,
+    seq: int = 0,
+) -> ScreenGaze:
+    """Fusion's gaze point for the gaze ray ``source_seq`` (``None``: the ray meets no screen point),
+    as the live role and the batch simulator both publish it."""
+    if point_mm is None:
+        return ScreenGaze(
+            t_ns=t_ns, seq=seq, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=source_seq
+        )
+    return ScreenGaze(
+        t_ns=t_ns,
+        seq=seq,
+        x_mm=point_mm[0],
+        y_mm=point_mm[1],
+        valid=True,
+        on_screen=on_screen,
+        eye_distance_mm=eye_distance_mm,
+        source_seq=source_seq,
+    )
+
+
 class Fusion:
     """Pure computation of the fused samples. Each gaze sample is fused with the newest pose
     taken at least :data:`POSE_LAG_NS` before it (by ``t_ns``), so the result does not depend on
@@ -90,15 +129,8 @@ class Fusion:
         self.pose = pose
         tip = tip_on_screen(self.screen, self.robot, pose) if pose is not None else None
         if tip is None or not bounded(*tip):
-            return TipPosition(t_ns=msg.t_ns, x_mm=0.0, y_mm=0.0, z_mm=0.0, valid=False, source_seq=msg.seq)
-        return TipPosition(
-            t_ns=msg.t_ns,
-            x_mm=float(tip[0]),
-            y_mm=float(tip[1]),
-            z_mm=float(tip[2]),
-            valid=True,
-            source_seq=msg.seq,
-        )
+            return tip_position(msg.t_ns, msg.seq, None)
+        return tip_position(msg.t_ns, msg.seq, (float(tip[0]), float(tip[1]), float(tip[2])))
 
     def on_gaze(self, msg: GazeRay) -> ScreenGaze:
         hit = None
@@ -108,20 +140,10 @@ class Fusion:
         if hit is not None and not bounded(hit[0][0], hit[0][1], hit[1]):
             hit = None  # a ray that grazes the screen meets it a kilometre away: no gaze point
         if hit is None:
-            return ScreenGaze(
-                t_ns=msg.t_ns, x_mm=None, y_mm=None, valid=False, on_screen=False, source_seq=msg.seq
-            )
+            return screen_gaze(msg.t_ns, msg.seq, None)
         point, distance_mm = hit
         x, y = float(point[0]), float(point[1])
-        return ScreenGaze(
-            t_ns=msg.t_ns,
-            x_mm=x,
-            y_mm=y,
-            valid=True,
-            on_screen=self.screen.contains(x, y),
-            eye_distance_mm=distance_mm,
-            source_seq=msg.seq,
-        )
+        return screen_gaze(msg.t_ns, msg.seq, (x, y), distance_mm, self.screen.contains(x, y))
 
     # --- many samples at once (the batch simulator) ---------------------------------------------
 

@@ -27,7 +27,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     )
     bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, track.add)
     if cfg.transport == "natnet":
-        from devices.natnet_role import run_loopback
+        from devices.natnet_backend import run_loopback
 
         return run_loopback(ctx, bus, lambda t: mocap.sample(track, t), MOCAP_DEVICE_OFFSET_NS)
     pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
@@ -52,7 +52,7 @@ def participant_seed(ctx: RoleContext) -> int:
 
 
 def run_natnet(ctx: RoleContext, bus: Bus) -> int:
-    from devices.natnet_role import run_natnet_client
+    from devices.natnet_backend import run_natnet_client
 
     return run_natnet_client(ctx, bus)
 

@@ -27,7 +27,7 @@ from runtime.geometry import (
     look_rotation,
     matrix_to_quat,
 )
-from runtime.geometry_many import (
+from runtime.geometry_vectorised import (
     dot,
     look_rotation_many,
     matrix_to_quat_many,
@@ -35,7 +35,7 @@ from runtime.geometry_many import (
     normalise,
     to_world_m_many,
 )
-from runtime.messages import RigidBodyPose
+from runtime.messages import GazeRay, RigidBodyPose
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -469,4 +469,36 @@ def simulated_pose(
         orientation_xyzw=orientation_xyzw,
         mean_error_m=SIM_MEAN_ERROR_M if valid else 0.0,
         valid=valid,
+    )
+
+
+def simulated_gaze_ray(
+    t_ns: int,
+    origin_mm: Vec3 | None,
+    direction: Vec3 | None,
+    valid: bool,
+    pupil_mm: float | None,
+    device_offset_ns: int,
+    seq: int = 0,
+) -> GazeRay:
+    """One simulated eye-tracker sample, as the live simulated eye tracker and the batch simulator
+    both publish it: the device clock ``device_offset_ns`` ahead of the session's; an invalid
+    sample carries no ray and no pupil."""
+    if not valid:
+        return GazeRay(
+            t_ns=t_ns,
+            seq=seq,
+            device_t_ns=t_ns + device_offset_ns,
+            origin_mm=None,
+            direction=None,
+            valid=False,
+        )
+    return GazeRay(
+        t_ns=t_ns,
+        seq=seq,
+        device_t_ns=t_ns + device_offset_ns,
+        origin_mm=origin_mm,
+        direction=direction,
+        valid=True,
+        pupil_mm=pupil_mm,
     )

@@ -307,8 +307,8 @@ def _file_order(
     file order, from the chunks the summary indexes. The mcap library's reader builds an object for
     every record of every chunk it opens; recordings interleave a dozen channels, so that took three
     quarters of the time of reading the three the predictor needs. Here the records are walked with
-    ``struct`` and only the wanted messages are kept (``tests/unit/runtime/test_recording.py`` checks
-    the result equals the library's)."""
+    ``struct`` and only the wanted messages are kept (``tests/unit/runtime/test_recording_reader.py``
+    checks the result equals the library's)."""
     channels = {
         cid: (summary.schemas.get(c.schema_id), c.topic)
         for cid, c in summary.channels.items()

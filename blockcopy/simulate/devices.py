@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from blockcopy.simulate.channels import LATENCY_NS, SimulatedBus
-from devices.fusion import POSE_LAG_NS, Fusion
+from devices.fusion import POSE_LAG_NS, Fusion, screen_gaze, tip_position
 from devices.participant.population import ParticipantParams
 from devices.participant.tracks import GazeTrack, TipTrack
 from devices.simulated import (
@@ -28,16 +28,15 @@ from devices.simulated import (
     SimulatedMocap,
     eyetracker_seed,
     mocap_seed,
+    simulated_gaze_ray,
     simulated_pose,
 )
 from runtime import keys
 from runtime.config import SessionConfig, robot_geometry, screen_geometry
 from runtime.messages import (
-    GazeRay,
     GazeSegment,
     HandleCommand,
     HandleEvent,
-    ScreenGaze,
     TipPosition,
     TipSegment,
 )
@@ -203,7 +202,7 @@ class SimulatedDevices:
                 )
                 self.bus.queue(pose_key, pose)
             x, y, z = tips[i]
-            tip = TipPosition(t_ns=t, seq=tip_first + i, x_mm=x, y_mm=y, z_mm=z, valid=True, source_seq=seq)
+            tip = tip_position(t, seq, (x, y, z), seq=tip_first + i)
             self.bus.queue(tip_key, tip)
             self.inputs.append(tip)
         block.next = end
@@ -236,41 +235,20 @@ class SimulatedDevices:
         offset = EYETRACKER_DEVICE_OFFSET_NS
         for i, t in enumerate(ts.tolist()):
             seq = ray_first + i
-            if valid[i]:
-                ray = GazeRay(
-                    t_ns=t,
-                    seq=seq,
-                    device_t_ns=t + offset,
-                    origin_mm=tuple(origins[i].tolist()),
-                    direction=tuple(directions[i].tolist()),
-                    valid=True,
-                    pupil_mm=float(pupil[i]),
-                )
-            else:
-                ray = GazeRay(
-                    t_ns=t, seq=seq, device_t_ns=t + offset, origin_mm=None, direction=None, valid=False
-                )
+            ok = bool(valid[i])
+            ray = simulated_gaze_ray(
+                t,
+                tuple(origins[i].tolist()) if ok else None,
+                tuple(directions[i].tolist()) if ok else None,
+                ok,
+                float(pupil[i]) if ok else None,
+                offset,
+                seq,
+            )
             if hit[i]:
                 x, y = points[i].tolist()
-                gaze = ScreenGaze(
-                    t_ns=t,
-                    seq=gaze_first + i,
-                    x_mm=x,
-                    y_mm=y,
-                    valid=True,
-                    on_screen=bool(on[i]),
-                    eye_distance_mm=float(distance[i]),
-                    source_seq=seq,
-                )
+                gaze = screen_gaze(t, seq, (x, y), float(distance[i]), bool(on[i]), seq=gaze_first + i)
             else:
-                gaze = ScreenGaze(
-                    t_ns=t,
-                    seq=gaze_first + i,
-                    x_mm=None,
-                    y_mm=None,
-                    valid=False,
-                    on_screen=False,
-                    source_seq=seq,
-                )
+                gaze = screen_gaze(t, seq, None, seq=gaze_first + i)
             self.bus.queue(ray_key, ray)
             self.bus.queue(gaze_key, gaze)
