@@ -1,0 +1,133 @@
+"""Cross-validation folds: planned per protocol, run in one pool of worker processes (costliest
+first), merged in fold order."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from joblib import Parallel, delayed
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+from predictor.dataset import Dataset
+from predictor.evaluate.config import RESTRICTION_CHECK_S, EvalConfig, Restriction, SweepResult
+from predictor.evaluate.sweep import fit_models, score_sweep
+from predictor.protocols import Split, splits
+from predictor.rows import RowSet
+from predictor.workers import worker_count
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _FoldOutcome:
+    test_eps: NDArray[np.int64]
+    test_rows: NDArray[np.int64]
+    correct: dict[str, NDArray[np.bool_]]
+    object_correct: NDArray[np.bool_]
+    examples: dict[int, NDArray[np.float64]]
+    restriction: Restriction | None
+    fit_s: float
+    score_s: float
+
+
+def _fold(
+    rows: RowSet,
+    train_eps: NDArray[np.int64],
+    test_eps: NDArray[np.int64],
+    config: EvalConfig,
+    one_thread: bool,
+) -> _FoldOutcome:
+    """Fit at t_prior = 0 on the training episodes, sweep the test ones. ``one_thread``: in a worker
+    process, BLAS too gets one thread (the workers already use every core)."""
+    with threadpool_limits(limits=1) if one_thread else threadpool_limits(limits=None):
+        train_rows, test_rows = rows.rows_of(train_eps), rows.rows_of(test_eps)
+        t0 = time.perf_counter()
+        models = fit_models(rows, train_rows, config, rows.action)
+        t1 = time.perf_counter()
+        n_shifts = config.max_shift + 1
+        restriction = None
+        if config.restrict_svm and "svm" in models:
+            checks = sorted({round(t * config.features.rate_hz) for t in RESTRICTION_CHECK_S})
+            restriction = Restriction.empty([s for s in checks if s < n_shifts])
+        examples: dict[int, NDArray[np.float64]] = {}
+        correct, obj = score_sweep(rows, test_rows, models, n_shifts, config.seed, examples, restriction)
+    return _FoldOutcome(
+        test_eps, test_rows, correct, obj, examples, restriction, t1 - t0, time.perf_counter() - t1
+    )
+
+
+@dataclass(frozen=True)
+class CrossValidation:
+    """One cross-validation to run: an action's rows, the folds of a protocol, a configuration."""
+
+    rows: RowSet
+    config: EvalConfig
+    folds: tuple[Split, ...]
+
+
+def plan(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> CrossValidation:
+    participants = [dataset.participant(e) for e in rows.episodes]
+    return CrossValidation(rows, config, tuple(splits(protocol, participants, config.n_folds, config.seed)))
+
+
+def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
+    """Every fold of every cross-validation in one pool of worker processes, costliest first, so a
+    worker never idles at the end of one cross-validation while the other finishes its last fold
+    (five folds on two cores would leave one core idle for a fifth of the time)."""
+    jobs = [(k, (cv.rows, train, test, cv.config)) for k, cv in enumerate(cvs) for train, test in cv.folds]
+    order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][1]))
+    done = dict(zip(order, _run_folds([jobs[j][1] for j in order]), strict=True))
+    per_cv: list[list[_FoldOutcome]] = [[] for _ in cvs]
+    for j, (k, _) in enumerate(jobs):  # merged in fold order, whatever order they ran in
+        per_cv[k].append(done[j])
+    return [_merge(cv.rows, cv.config, outs) for cv, outs in zip(cvs, per_cv, strict=True)]
+
+
+_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig]
+
+
+def _cost(job: _Job) -> float:
+    """A fold's work, roughly: feature values scored over the sweep, plus those fitted on."""
+    rows, train_eps, test_eps, config = job
+    width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
+    n_train, n_test = (int(np.isin(rows.episode, e).sum()) for e in (train_eps, test_eps))
+    return float(width * len(config.models) * (n_test * (config.max_shift + 1) + n_train))
+
+
+def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
+    """:func:`_fold` for each job, in order, in one pool of worker processes when that pays."""
+    if not jobs:
+        return []
+    config = jobs[0][3]
+    parallel = (
+        config.n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= config.parallel_min_rows
+    )
+    if not parallel:
+        return [_fold(*job, one_thread=False) for job in jobs]
+    workers = min(worker_count(config.n_jobs), len(jobs))
+    log.info("%d folds in %d worker processes", len(jobs), workers)
+    pool = Parallel(n_jobs=workers, backend="loky", batch_size=1)
+    return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
+
+
+def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> SweepResult:
+    n_eps, n_shifts = len(rows.episodes), config.max_shift + 1
+    correct = {n: np.zeros((n_shifts, n_eps), dtype=bool) for n in config.models}
+    result = SweepResult(correct, np.zeros(len(rows.y), dtype=bool))
+    for fold in outcomes:
+        for name, c in fold.correct.items():
+            correct[name][:, np.sort(fold.test_eps)] = c
+        result.object_correct[fold.test_rows] = fold.object_correct
+        result.examples.update(fold.examples)
+        result.fit_s += fold.fit_s
+        result.score_s += fold.score_s
+        if fold.restriction is not None:
+            if result.restriction is None:
+                result.restriction = Restriction.empty(fold.restriction.shifts)
+            result.restriction.add(fold.restriction)
+    return result

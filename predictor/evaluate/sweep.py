@@ -1,0 +1,99 @@
+"""Fitting the models at t_prior = 0 and scoring them with the window moved back, shift by shift."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from predictor.dataset import Action
+from predictor.evaluate.config import BATCH_FLOATS, N_EXAMPLES, EvalConfig, Restriction
+from predictor.models import (
+    fit_model,
+    single_openmp,
+)
+from predictor.rows import RowSet
+from predictor.scoring import EpisodeGrid, SweepScorer
+
+
+def fit_models(
+    rows: RowSet, train_rows: NDArray[np.int64], config: EvalConfig, action: Action
+) -> dict[str, Any]:
+    """Every configured model fitted on the t_prior = 0 windows of ``train_rows``."""
+    X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
+    with single_openmp():
+        return {
+            name: fit_model(name, action, config.features, X, y, groups, config.seed)
+            for name in config.models
+        }
+
+
+def score_sweep(
+    rows: RowSet,
+    test_rows: NDArray[np.int64],
+    models: dict[str, Any],
+    n_shifts: int,
+    seed: int = 0,
+    examples: dict[int, NDArray[np.float64]] | None = None,
+    restriction: Restriction | None = None,
+) -> tuple[dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
+    """Correct predictions per model and shift for the test episodes, and the SVM's per-object
+    chosen/not-chosen correctness at shift 0 (threshold P = 0.5). Shifts are scored in batches so
+    each model sees one large array (per-call overheads, e.g. one pass per tree, are paid once).
+
+    With ``restriction`` (and an SVM), the SVM scores only the valid candidates (:attr:`RowSet.valid`)
+    at shifts > 0, the others get P = 0; shift 0 is scored in full (the exact model), and at
+    ``restriction.shifts`` the SVM is also scored in full to count what the restriction changes."""
+    grid = EpisodeGrid.of(rows.episode[test_rows], rows.y[test_rows], seed)
+    scorer = SweepScorer(rows, test_rows, models)
+    restricted = restriction is not None and "svm" in models
+    valid = rows.valid[test_rows] if restricted else None
+    correct = {n: np.zeros((n_shifts, len(grid.label_pos)), dtype=bool) for n in models}
+    object_correct = np.zeros(len(test_rows), dtype=bool)
+    n = len(test_rows)
+    width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
+    batch = max(1, BATCH_FLOATS // max(n * width, 1))
+    profiled = "svm" if "svm" in models else next(iter(models))
+    example_eps: list[int] = (
+        [int(e) for e in np.unique(rows.episode[test_rows])[:N_EXAMPLES]] if examples is not None else []
+    )
+    masks = {e: rows.episode[test_rows] == e for e in example_eps}
+    if examples is not None:
+        for e in example_eps:
+            examples[e] = np.zeros((n_shifts, int(masks[e].sum())))
+    # shift 0 on its own: every candidate is scored there (the exact model, per-object accuracy)
+    batches = [range(0, 1), *(range(f, min(f + batch, n_shifts)) for f in range(1, n_shifts, batch))]
+    for shifts in batches:
+        if not len(shifts):
+            continue
+        with single_openmp():
+            batch_scores = scorer.scores(shifts, None if shifts[0] == 0 else valid)
+        for name, s_all in batch_scores.items():
+            for k, shift in enumerate(shifts):
+                s_k = s_all[k * n : (k + 1) * n]
+                correct[name][shift] = grid.correct(s_k)
+                if name == profiled and examples is not None:
+                    for e in example_eps:
+                        examples[e][shift] = s_k[masks[e]]
+            if shifts[0] == 0 and name == "svm":
+                object_correct = (s_all[:n] >= 0.5) == (rows.y[test_rows] == 1)
+    if restriction is not None and valid is not None:
+        _check_restriction(scorer, grid, valid, restriction)
+    return correct, object_correct
+
+
+def _check_restriction(
+    scorer: SweepScorer, grid: EpisodeGrid, valid: NDArray[np.bool_], restriction: Restriction
+) -> None:
+    """Score the SVM on every candidate at ``restriction.shifts`` and count what the restriction changes."""
+    full = scorer.scores(restriction.shifts, names=("svm",))["svm"]
+    n = len(valid)
+    for k in range(len(restriction.shifts)):
+        s_full = full[k * n : (k + 1) * n]
+        p_full = grid.predict(s_full)
+        p_restricted = grid.predict(np.where(valid, s_full, 0.0))
+        restriction.n[k] += len(p_full)
+        restriction.agree[k] += int((p_full == p_restricted).sum())
+        restriction.correct_full[k] += int((p_full == grid.label_pos).sum())
+        restriction.correct_restricted[k] += int((p_restricted == grid.label_pos).sum())

@@ -1,0 +1,93 @@
+"""Reading a recording's gaze, game states and events for the statistics."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from numpy.typing import NDArray
+
+from predictor.errors import DatasetError
+from runtime.messages import GameEvent, GameState, ScreenGaze
+from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
+
+FloatArray = NDArray[np.float64]
+
+GAZE_STREAM = "/fusion/gaze"
+STATE_STREAM = "/game/state"
+EVENTS_STREAM = "/game/events"
+
+
+@dataclass
+class TrialData:
+    """One trial's gaze samples (NaN where invalid), events and object positions over time."""
+
+    path: str
+    participant: str
+    t_ns: NDArray[np.int64]
+    xy_mm: FloatArray
+    eye_mm: FloatArray
+    events: list[GameEvent]
+    state_t_ns: NDArray[np.int64]
+    objects: dict[str, tuple[FloatArray, float]]  # id -> (positions per state (n, 2), size)
+
+
+def _topics(path: Path) -> list[str]:
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception as err:
+            raise RecordingError(f"{path}: not a readable MCAP file ({err})") from err
+    if summary is None:
+        return []
+    return [
+        c.topic
+        for c in summary.channels.values()
+        if c.topic.endswith((GAZE_STREAM, STATE_STREAM, EVENTS_STREAM))
+    ]
+
+
+def load_trial_data(path: Path) -> TrialData:
+    """The streams of one recording that the statistics need."""
+    meta = read_metadata(path).get(SESSION_METADATA, {})
+    gaze: list[ScreenGaze] = []
+    states: list[GameState] = []
+    events: list[GameEvent] = []
+    for rec in read_messages(path, _topics(path)):
+        m = rec.message
+        if isinstance(m, ScreenGaze):
+            gaze.append(m)
+        elif isinstance(m, GameState):
+            states.append(m)
+        elif isinstance(m, GameEvent):
+            events.append(m)
+    if not gaze or not states or not events:
+        raise DatasetError(
+            f"{path}: needs gaze, game state and game events (got {len(gaze)}, {len(states)}, {len(events)})"
+        )
+    gaze.sort(key=lambda g: g.t_ns)
+    states.sort(key=lambda s: s.t_ns)
+    events.sort(key=lambda e: (e.t_ns, e.seq))
+    t = np.array([g.t_ns for g in gaze], dtype=np.int64)
+    xy = np.array(
+        [(g.x_mm, g.y_mm) if g.valid and g.x_mm is not None else (math.nan, math.nan) for g in gaze]
+    )
+    eye = np.array([g.eye_distance_mm if g.eye_distance_mm is not None else math.nan for g in gaze])
+    ids = list(dict.fromkeys(o.id for s in states for o in s.objects))
+    col = {oid: j for j, oid in enumerate(ids)}
+    pos = np.full((len(states), len(ids), 2), math.nan)
+    sizes = dict.fromkeys(ids, 0.0)
+    for i, s in enumerate(states):
+        for o in s.objects:
+            pos[i, col[o.id]] = (o.x_mm, o.y_mm)
+            sizes[o.id] = o.size_mm
+    objects: dict[str, tuple[FloatArray, float]] = {}
+    for oid, j in col.items():
+        p = pos[:, j]
+        idx = np.where(np.isnan(p[:, 0]), 0, np.arange(len(p)))  # a missing object stays put
+        objects[oid] = (p[np.maximum.accumulate(idx)], sizes[oid])
+    state_t = np.array([s.t_ns for s in states], dtype=np.int64)
+    return TrialData(str(path), meta.get("participant", ""), t, xy, eye, events, state_t, objects)
