@@ -20,6 +20,7 @@ from pathlib import Path
 
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
+from runtime.keys import OPTITRACK_POSE
 from runtime.messages import RigidBodyPose
 from runtime.recording import RecordingError, read_metadata
 
@@ -58,7 +59,7 @@ def run_step(rate: int, seconds: float) -> tuple[int, int, int, float]:
         clock = SessionClock(info["epoch_ns"], info["time_scale"])
         sent = 0
         with Bus(settings, "stress", clock) as bus:
-            pub = bus.publisher("optitrack", "pose", RigidBodyPose)
+            pub = bus.publisher(OPTITRACK_POSE)
             time.sleep(1.0)
             t0 = time.monotonic()
             while (elapsed := time.monotonic() - t0) < seconds:

@@ -38,6 +38,7 @@ from runtime.config import (
 )
 from runtime.recording import CONFIG_ATTACHMENT, SESSION_METADATA, RecordingError, read_metadata
 from runtime.schema import ConfigError
+from runtime.streams import Stream
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +49,7 @@ END_MARGIN_REAL_S = 1.0
 EXIT_BAD_INPUT = 2
 
 #: The device streams a replay session takes from the recording, with the role section types.
-DEVICE_ROLES: dict[tuple[str, str], type[OptitrackRole | EyetrackerRole | HandleRole]] = {
+DEVICE_ROLES: dict[Stream[Any], type[OptitrackRole | EyetrackerRole | HandleRole]] = {
     keys.OPTITRACK_POSE: OptitrackRole,
     keys.EYETRACKER_GAZE: EyetrackerRole,
     keys.HANDLE_EVENTS: HandleRole,
@@ -107,7 +108,7 @@ def replay_roles(roles: RolesSection, path: Path, topics: list[str]) -> RolesSec
     every role started here (``launch: local``); the predictor's model cache is this host's default."""
     changes: dict[str, Any] = {"participant": None}
     for role_stream, section_type in DEVICE_ROLES.items():
-        role = role_stream[0]
+        role = role_stream.role
         section = getattr(roles, role)
         if section is None and topic_for(topics, role_stream) is None:
             continue

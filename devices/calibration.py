@@ -26,12 +26,13 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from runtime.keys import OPTITRACK_POSE
 from runtime.messages import RigidBodyPose
 from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
 
 Array = NDArray[np.float64]
 
-POSE_KEY_SUFFIX = "/optitrack/pose"
+POSE_KEY_SUFFIX = OPTITRACK_POSE.suffix
 #: Smallest singular-value ratio of the pivot system: below it the poses swing about one axis only
 #: (or hardly at all), which leaves the tip undetermined along that axis.
 MIN_PIVOT_CONDITION = 0.02

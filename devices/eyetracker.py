@@ -11,7 +11,7 @@ from runtime import keys
 from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import robot_geometry, screen_geometry
-from runtime.messages import GazeRay, GazeSegment, SessionControl, TipSegment
+from runtime.messages import SessionControl
 from runtime.role import RoleContext
 
 
@@ -40,9 +40,9 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     tracker = SimulatedEyeTracker(
         screen, robot, participant.eye_position_mm, faults, seed=eyetracker_seed(seed)
     )
-    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_GAZE), GazeSegment, gaze.add)
-    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, tip.add)
-    pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
+    bus.subscribe(keys.PARTICIPANT_GAZE, gaze.add)
+    bus.subscribe(keys.PARTICIPANT_TIP, tip.add)
+    pub = bus.publisher(keys.EYETRACKER_GAZE)
     bus.set_state("ready")
     ticker = Ticker(ctx.clock, cfg.rate_hz)
     while not ctx.stop.is_set():
@@ -79,7 +79,7 @@ def run_mouse(ctx: RoleContext, bus: Bus) -> int:
 def run_replay(ctx: RoleContext, bus: Bus) -> int:
     from devices.replay import replay_stream
 
-    return replay_stream(ctx, bus, keys.EYETRACKER_GAZE, GazeRay)
+    return replay_stream(ctx, bus, keys.EYETRACKER_GAZE)
 
 
 BACKENDS: dict[str, Backend] = {

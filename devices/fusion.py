@@ -181,10 +181,10 @@ def main(ctx: RoleContext) -> int:
     held: deque[tuple[float, GazeRay]] = deque()  # gaze samples waiting for their pose
     last_pose_s: float | None = None  # when the newest pose arrived (monotonic)
     with ctx.open_bus() as bus:
-        tip_pub = bus.publisher(*keys.FUSION_TIP, TipPosition)
-        gaze_pub = bus.publisher(*keys.FUSION_GAZE, ScreenGaze)
-        bus.subscribe(ctx.keys.data(*keys.OPTITRACK_POSE), RigidBodyPose, inbox.put)
-        bus.subscribe(ctx.keys.data(*keys.EYETRACKER_GAZE), GazeRay, inbox.put)
+        tip_pub = bus.publisher(keys.FUSION_TIP)
+        gaze_pub = bus.publisher(keys.FUSION_GAZE)
+        bus.subscribe(keys.OPTITRACK_POSE, inbox.put)
+        bus.subscribe(keys.EYETRACKER_GAZE, inbox.put)
         bus.set_state("ready")
         while not ctx.stop.is_set():
             try:

@@ -29,8 +29,8 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
             heapq.heappush(pending, (cmd.at_ns, cmd.seq, cmd))
         arrived.set()
 
-    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_HANDLE), HandleCommand, on_command)
-    pub = bus.publisher(*keys.HANDLE_EVENTS, HandleEvent)
+    bus.subscribe(keys.PARTICIPANT_HANDLE, on_command)
+    pub = bus.publisher(keys.HANDLE_EVENTS)
     bus.set_state("ready")
     while not ctx.stop.is_set():
         with lock:
@@ -69,7 +69,7 @@ def run_keyboard(ctx: RoleContext, bus: Bus) -> int:
 def run_replay(ctx: RoleContext, bus: Bus) -> int:
     from devices.replay import replay_stream
 
-    return replay_stream(ctx, bus, keys.HANDLE_EVENTS, HandleEvent)
+    return replay_stream(ctx, bus, keys.HANDLE_EVENTS)
 
 
 BACKENDS: dict[str, Backend] = {

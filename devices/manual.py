@@ -165,7 +165,7 @@ class LatestPointer:
         self._lock = threading.Lock()
         self.latest: PointerSample | None = None
         self.samples: queue.SimpleQueue[PointerSample] = queue.SimpleQueue()
-        bus.subscribe(ctx.keys.data(*GAME_POINTER), PointerSample, self._on_sample)
+        bus.subscribe(GAME_POINTER, self._on_sample)
 
     def _on_sample(self, sample: PointerSample) -> None:
         with self._lock:
@@ -184,7 +184,7 @@ def run_mouse_tip(ctx: RoleContext, bus: Bus) -> int:
     assert cfg is not None
     screen, robot = screen_geometry(ctx.config), robot_geometry(ctx.config)
     pointer = LatestPointer(ctx, bus)
-    pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
+    pub = bus.publisher(keys.OPTITRACK_POSE)
     body_id = cfg.rigid_body if isinstance(cfg.rigid_body, int) else 1
     bus.set_state("ready", "the tip follows the game window's mouse")
     ticker = Ticker(ctx.clock, cfg.rate_hz)
@@ -208,8 +208,8 @@ def run_mouse_gaze(ctx: RoleContext, bus: Bus) -> int:
     def on_pose(msg: RigidBodyPose) -> None:
         body[0] = Pose.from_quat(msg.position_m, msg.orientation_xyzw) if msg.valid else None
 
-    bus.subscribe(ctx.keys.data(*keys.OPTITRACK_POSE), RigidBodyPose, on_pose)
-    pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
+    bus.subscribe(keys.OPTITRACK_POSE, on_pose)
+    pub = bus.publisher(keys.EYETRACKER_GAZE)
     bus.set_state("ready", "the gaze follows the game window's mouse")
     ticker = Ticker(ctx.clock, cfg.rate_hz)
     while not ctx.stop.is_set():
@@ -224,7 +224,7 @@ def run_mouse_gaze(ctx: RoleContext, bus: Bus) -> int:
 def run_keyboard_handle(ctx: RoleContext, bus: Bus) -> int:
     """The handle ``keyboard`` backend: the game window's buttons and keys are the handle."""
     pointer = LatestPointer(ctx, bus)
-    pub = bus.publisher(*keys.HANDLE_EVENTS, HandleEvent)
+    pub = bus.publisher(keys.HANDLE_EVENTS)
     bus.set_state("ready", "trigger: left button or Space; rotate: R or right button")
     previous: PointerSample | None = None
     while not ctx.stop.is_set():

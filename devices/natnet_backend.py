@@ -156,7 +156,7 @@ class PosePublisher:
 
     def __init__(self, bus: Bus, body: TrackedBody, clock_hz: int | None):
         self._bus, self._body, self._clock_hz = bus, body, clock_hz
-        self._pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
+        self._pub = bus.publisher(keys.OPTITRACK_POSE)
         self._mirrored: dict[str, int] = {}
 
     def publish(self, received: ReceivedFrame) -> RigidBodyPose:

@@ -11,7 +11,6 @@ from runtime import keys
 from runtime.bus import Bus
 from runtime.clock import Ticker
 from runtime.config import robot_geometry, screen_geometry
-from runtime.messages import RigidBodyPose, TipSegment
 from runtime.role import RoleContext
 
 
@@ -25,12 +24,12 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     mocap = SimulatedMocap(
         screen_geometry(ctx.config), robot_geometry(ctx.config), seed=mocap_seed(participant_seed(ctx))
     )
-    bus.subscribe(ctx.keys.data(*keys.PARTICIPANT_TIP), TipSegment, track.add)
+    bus.subscribe(keys.PARTICIPANT_TIP, track.add)
     if cfg.transport == "natnet":
         from devices.natnet_backend import run_loopback
 
         return run_loopback(ctx, bus, lambda t: mocap.sample(track, t), MOCAP_DEVICE_OFFSET_NS)
-    pub = bus.publisher(*keys.OPTITRACK_POSE, RigidBodyPose)
+    pub = bus.publisher(keys.OPTITRACK_POSE)
     name = str(cfg.rigid_body)
     body_id = cfg.rigid_body if isinstance(cfg.rigid_body, int) else 1
     bus.set_state("ready")
@@ -66,7 +65,7 @@ def run_mouse(ctx: RoleContext, bus: Bus) -> int:
 def run_replay(ctx: RoleContext, bus: Bus) -> int:
     from devices.replay import replay_stream
 
-    return replay_stream(ctx, bus, keys.OPTITRACK_POSE, RigidBodyPose)
+    return replay_stream(ctx, bus, keys.OPTITRACK_POSE)
 
 
 BACKENDS: dict[str, Backend] = {

@@ -27,7 +27,7 @@ import queue
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Generic, Literal, TypeVar
+from typing import Any, Generic, Literal, TypeVar
 
 import msgspec
 from mcap.reader import make_reader
@@ -44,6 +44,7 @@ from runtime.recording import (
     read_messages,
 )
 from runtime.role import RoleContext
+from runtime.streams import Stream
 
 log = logging.getLogger(__name__)
 
@@ -78,9 +79,9 @@ def recorded_topics(path: Path | str) -> list[str]:
     return sorted({channel.topic for channel in summary.channels.values()})
 
 
-def topic_for(topics: Iterable[str], role_stream: tuple[str, str]) -> str | None:
+def topic_for(topics: Iterable[str], role_stream: Stream[Any]) -> str | None:
     """The topic ending in ``/<role>/<stream>``, or ``None``."""
-    suffix = "/" + "/".join(role_stream)
+    suffix = role_stream.suffix
     found = [t for t in topics if t.endswith(suffix)]
     if len(found) > 1:
         raise ReplayError(f"the recording has {len(found)} channels ending in {suffix}: {found}")
@@ -102,8 +103,8 @@ class RecordedTrack(Generic[M]):
 
 
 def read_trial(
-    path: Path | str, role_streams: Iterable[tuple[str, str]]
-) -> tuple[dict[tuple[str, str], list[Message]], int, StartSource]:
+    path: Path | str, role_streams: Iterable[Stream[Any]]
+) -> tuple[dict[Stream[Any], list[Message]], int, StartSource]:
     """The samples of each of ``role_streams`` that the recording has (in ``t_ns`` order), and
     the recorded trial's start (see the module's docstring) and where it came from."""
     topics = recorded_topics(path)
@@ -111,7 +112,7 @@ def read_trial(
     game = topic_for(topics, keys.GAME_EVENTS)
     launcher = topic_for(topics, keys.LAUNCHER_EVENTS)
     wanted = [*by_topic, *(t for t in (game, launcher) if t is not None)]
-    samples: dict[tuple[str, str], list[Message]] = {rs: [] for rs in by_topic.values()}
+    samples: dict[Stream[Any], list[Message]] = {rs: [] for rs in by_topic.values()}
     starts: dict[str, int] = {}
     try:
         for rec in read_messages(path, wanted):
@@ -131,7 +132,7 @@ def read_trial(
     return samples, min(firsts, default=0), "first_sample"
 
 
-def load_track(path: Path | str, role_stream: tuple[str, str], cls: type[M]) -> RecordedTrack[M]:
+def load_track(path: Path | str, role_stream: Stream[M]) -> RecordedTrack[M]:
     """The samples of ``role_stream`` in the recording at ``path``, and the recording's trial start."""
     samples, start_ns, source = read_trial(path, [role_stream])
     if role_stream not in samples:
@@ -139,6 +140,7 @@ def load_track(path: Path | str, role_stream: tuple[str, str], cls: type[M]) -> 
             f"{path}: no channel ending in /{'/'.join(role_stream)}; it has {recorded_topics(path)}"
         )
     typed: list[M] = []
+    cls = role_stream.type
     for msg in samples[role_stream]:
         if not isinstance(msg, cls):
             raise ReplayError(
@@ -166,7 +168,7 @@ class TrialStarts:
         self._use_game = use_game
         self._game: queue.SimpleQueue[GameEvent] = queue.SimpleQueue()
         if use_game:
-            bus.subscribe(ctx.keys.data(*keys.GAME_EVENTS), GameEvent, self._on_event)
+            bus.subscribe(keys.GAME_EVENTS, self._on_event)
 
     def _on_event(self, event: GameEvent) -> None:
         if event.kind == "trial_start":
@@ -237,12 +239,12 @@ def replay_file(ctx: RoleContext, role: str) -> Path:
     return path
 
 
-def replay_stream(ctx: RoleContext, bus: Bus, role_stream: tuple[str, str], cls: type[M]) -> int:
-    """The ``replay`` backend: publish ``role_stream``'s recorded samples in every trial started."""
-    role = role_stream[0]
+def replay_stream(ctx: RoleContext, bus: Bus, stream: Stream[M]) -> int:
+    """The ``replay`` backend: publish ``stream``'s recorded samples in every trial started."""
+    role = stream.role
     path = replay_file(ctx, role)
-    track = load_track(path, role_stream, cls)
-    publisher = bus.publisher(*role_stream, cls)
+    track = load_track(path, stream)
+    publisher = bus.publisher(stream)
     starts = TrialStarts(ctx, bus, track.start_source == "game" and ctx.config.roles.game is not None)
     player = Player(ctx, track, publisher)
     log.info("%s: %d samples from %s (start: %s)", role, len(track.samples), path, track.start_source)

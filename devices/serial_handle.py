@@ -170,7 +170,7 @@ def run_serial(ctx: RoleContext, bus: Bus) -> int:
 
     cfg = ctx.config.roles.handle
     assert cfg is not None
-    pub = bus.publisher(*keys.HANDLE_EVENTS, HandleEvent)
+    pub = bus.publisher(keys.HANDLE_EVENTS)
     mirrored: dict[str, int] = {}
     while not ctx.stop.is_set():
         try:

@@ -169,7 +169,7 @@ def run_tobii(ctx: RoleContext, bus: Bus) -> int:
     def on_lost(data: object) -> None:
         bus.fault("tobii_connection_lost", f"eyetracker: lost the connection to {tracker.address}")
 
-    pub = bus.publisher(*keys.EYETRACKER_GAZE, GazeRay)
+    pub = bus.publisher(keys.EYETRACKER_GAZE)
     tracker.subscribe_to(sdk.EYETRACKER_GAZE_DATA, on_gaze, as_dictionary=True)
     tracker.subscribe_to(sdk.EYETRACKER_NOTIFICATION_CONNECTION_LOST, on_lost, as_dictionary=True)
     try:

@@ -41,7 +41,7 @@ from runtime.keys import (
     INTENT_PICK,
     INTENT_PLACE,
 )
-from runtime.messages import GameEvent, GameState, HandleEvent, IntentPrediction, PointerSample, TipPosition
+from runtime.messages import GameState
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -53,11 +53,11 @@ MAX_WAIT_S = 0.05
 def subscribe_inputs(
     ctx: RoleContext, bus: Bus, inbox: queue.SimpleQueue[Input], with_predictions: bool
 ) -> None:
-    bus.subscribe(ctx.keys.data(*FUSION_TIP), TipPosition, inbox.put)
-    bus.subscribe(ctx.keys.data(*HANDLE_EVENTS), HandleEvent, inbox.put)
+    bus.subscribe(FUSION_TIP, inbox.put)
+    bus.subscribe(HANDLE_EVENTS, inbox.put)
     if with_predictions:
-        bus.subscribe(ctx.keys.data(*INTENT_PICK), IntentPrediction, inbox.put)
-        bus.subscribe(ctx.keys.data(*INTENT_PLACE), IntentPrediction, inbox.put)
+        bus.subscribe(INTENT_PICK, inbox.put)
+        bus.subscribe(INTENT_PLACE, inbox.put)
 
 
 def take_inputs(inbox: queue.SimpleQueue[Input], timeout_s: float) -> list[Input]:
@@ -136,7 +136,7 @@ def publish_pointer(ctx: RoleContext, bus: Bus, display: Display, renderer: Rend
     """Manual play: the window's pointer, buttons and keys on ``game/pointer`` after each frame
     and on every button or key change (the mouse and keyboard device backends read them)."""
     tracker = PointerTracker((renderer.scale_x, renderer.scale_y))
-    pointer = bus.publisher(*GAME_POINTER, PointerSample)
+    pointer = bus.publisher(GAME_POINTER)
 
     def on_events(events: list[pygame.event.Event]) -> None:
         for sample in tracker.feed(events, ctx.clock.now_ns()):
@@ -155,8 +155,8 @@ def main(ctx: RoleContext) -> int:
         return 2
     renderer = Renderer(Layout.from_params(params), (cfg.screen.width_px, cfg.screen.height_px))
     with Display(mode, renderer, cfg.game.fps) as display, ctx.open_bus() as bus:
-        events = bus.publisher(*GAME_EVENTS, GameEvent)
-        states = bus.publisher(*GAME_STATE, GameState)
+        events = bus.publisher(GAME_EVENTS)
+        states = bus.publisher(GAME_STATE)
         role = GameRole(ctx, bus, display, TrialRunner(params, events.publish), states)
         subscribe_inputs(ctx, bus, role.inbox, cfg.game.show_prediction)
         if mode == "window":

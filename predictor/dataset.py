@@ -36,14 +36,15 @@ from numpy.typing import NDArray
 from predictor.candidates import PickContext, PlaceContext
 from predictor.errors import DatasetError
 from predictor.series import FloatArray, grid_ns, resample
+from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
 from runtime.messages import GameEvent, GameState, ScreenGaze
 from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
 
 Action: TypeAlias = Literal["pick", "place"]
 ACTIONS: tuple[Action, ...] = ("pick", "place")
-GAZE_STREAM = "/fusion/gaze"
-STATE_STREAM = "/game/state"
-EVENTS_STREAM = "/game/events"
+GAZE_STREAM = FUSION_GAZE.suffix
+STATE_STREAM = GAME_STATE.suffix
+EVENTS_STREAM = GAME_EVENTS.suffix
 DEFAULT_RATE_HZ = 75.0
 #: The longest a trial's gaze may span: the gaze grid is at most this long (270,000 rows at 75 Hz),
 #: whatever a file holds (one sample stamped 10^15 ns on asked for 559 GiB).

@@ -51,11 +51,7 @@ class ReportError(PredictorError):
     """A recording a report cannot be made from (no predictions, no game states)."""
 
 
-def _suffix(stream: tuple[str, str]) -> str:
-    return "/" + "/".join(stream)
-
-
-INTENT_STREAMS: dict[Action, str] = {"pick": _suffix(keys.INTENT_PICK), "place": _suffix(keys.INTENT_PLACE)}
+INTENT_STREAMS: dict[Action, str] = {"pick": keys.INTENT_PICK.suffix, "place": keys.INTENT_PLACE.suffix}
 
 
 @dataclass
@@ -82,9 +78,9 @@ def read_trial(path: Path) -> TrialRecord:
         trial = TrialRecord(read_metadata(path).get(SESSION_METADATA, {}))
         for rec in read_messages(path):
             m = rec.message
-            if isinstance(m, GameState) and rec.key.endswith(_suffix(keys.GAME_STATE)):
+            if isinstance(m, GameState) and rec.key.endswith(keys.GAME_STATE.suffix):
                 trial.states.append(m)
-            elif isinstance(m, GameEvent) and rec.key.endswith(_suffix(keys.GAME_EVENTS)):
+            elif isinstance(m, GameEvent) and rec.key.endswith(keys.GAME_EVENTS.suffix):
                 trial.events.append(m)
             elif isinstance(m, IntentPrediction):
                 for action, suffix in INTENT_STREAMS.items():
@@ -100,7 +96,7 @@ def read_trial(path: Path) -> TrialRecord:
             " the session ran without the predictor role"
         )
     if not trial.states:
-        raise ReportError(f"{path}: no game states (channel ending in {_suffix(keys.GAME_STATE)})")
+        raise ReportError(f"{path}: no game states (channel ending in {keys.GAME_STATE.suffix})")
     trial.states.sort(key=lambda s: s.t_ns)
     trial.events.sort(key=lambda e: (e.t_ns, e.seq))
     for recs in trial.predictions.values():

@@ -17,7 +17,7 @@ from predictor.live import LivePredictor
 from predictor.online import OnlineScorer
 from predictor.persist import load_models
 from runtime import keys
-from runtime.messages import GameState, IntentPrediction, ScreenGaze
+from runtime.messages import GameState, ScreenGaze
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -54,11 +54,11 @@ def main(ctx: RoleContext) -> int:
     # machine turns a 0.03 ms product into milliseconds (measured: p99 0.08 ms vs 5.9 ms).
     with threadpool_limits(1), ctx.open_bus() as bus:
         pubs = {
-            "pick": bus.publisher(*keys.INTENT_PICK, IntentPrediction),
-            "place": bus.publisher(*keys.INTENT_PLACE, IntentPrediction),
+            "pick": bus.publisher(keys.INTENT_PICK),
+            "place": bus.publisher(keys.INTENT_PLACE),
         }
-        bus.subscribe(ctx.keys.data(*keys.GAME_STATE), GameState, inbox.put)
-        bus.subscribe(ctx.keys.data(*keys.FUSION_GAZE), ScreenGaze, inbox.put)
+        bus.subscribe(keys.GAME_STATE, inbox.put)
+        bus.subscribe(keys.FUSION_GAZE, inbox.put)
         bus.set_state("ready", f"model {cfg.model}")
         stale_ns = round(STALE_S * 1e9 * ctx.info.time_scale)
         while not ctx.stop.is_set():

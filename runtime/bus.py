@@ -28,7 +28,7 @@ import zenoh
 
 from runtime.clock import SessionClock
 from runtime.clocksync import ClockSample, ClockSync, serve_clock
-from runtime.keys import CLOCK_STREAM, SessionKeys
+from runtime.keys import SessionKeys
 from runtime.messages import (
     ClockOffset,
     Message,
@@ -40,6 +40,7 @@ from runtime.messages import (
     encode,
 )
 from runtime.security import ClientSecurity
+from runtime.streams import Stream, clock_stream
 
 log = logging.getLogger(__name__)
 
@@ -210,7 +211,7 @@ class Bus:
         if self.serve_clock:
             self._declared.append(serve_clock(self.session, self.keys.clock, self.clock))
         else:
-            self._clock_pub = self.publisher(self.role, CLOCK_STREAM, ClockOffset)
+            self._clock_pub = self.publisher(clock_stream(self.role))
             self._clock_sync = ClockSync(self.session, self.keys.clock, self.clock, self._on_clock_sample)
             self._clock_sync.start()
         return self
@@ -328,16 +329,22 @@ class Bus:
             self.send_status()
 
     # --- data ---
-    def publisher(self, role: str, stream: str, cls: type[M], block: bool = True) -> Publisher[M]:
-        """A publisher on the data key ``bc/<session>/<role>/<stream>``."""
-        return Publisher(self, self.keys.data(role, stream), cls, block)
+    def publisher(self, stream: Stream[M], block: bool = True) -> Publisher[M]:
+        """A publisher of ``stream``'s messages, on its data key ``bc/<session>/<role>/<stream>``."""
+        return Publisher(self, self.keys.data(*stream), stream.type, block)
 
     def publisher_at(self, key: str, cls: type[M], block: bool = True) -> Publisher[M]:
         """A publisher on any key of this session (the launcher's control key)."""
         return Publisher(self, key, cls, block)
 
-    def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
-        """Call ``handler`` with each valid message on ``key`` (on zenoh's thread: keep it short).
+    def subscribe(self, stream: Stream[M], handler: Callable[[M], None]) -> None:
+        """Call ``handler`` with each valid message of ``stream`` in this session (on zenoh's
+        thread: keep it short); rejected messages as :meth:`subscribe_key`."""
+        self.subscribe_key(self.keys.data(*stream), stream.type, handler)
+
+    def subscribe_key(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
+        """Call ``handler`` with each valid message on ``key`` (a control key, or any key
+        expression), decoded as ``cls`` (on zenoh's thread: keep it short).
 
         Rejected, counted and logged instead: a payload that is not a ``cls``
         (``rejected:<key>``), one with a value outside its bounds or impossible

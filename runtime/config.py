@@ -27,11 +27,12 @@ from runtime.schema import (
     to_plain,
 )
 from runtime.security import SecuritySection
+from runtime.streams import ROLES
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
-ROLE_NAMES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant", "predictor")
+ROLE_NAMES = tuple(r.name for r in ROLES)  # runtime/streams.py declares the roles
 #: Default roles when a config has no ``roles:`` section (the predictor is opt-in).
 DEFAULT_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant")
 #: Bytes a config file may have (the shipped ones have under 2 kB).

@@ -8,6 +8,28 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from runtime.streams import (
+    CLOCK_STREAM,
+    EYETRACKER_GAZE,
+    FUSION_GAZE,
+    FUSION_TIP,
+    GAME_EVENTS,
+    GAME_POINTER,
+    GAME_STATE,
+    HANDLE_EVENTS,
+    INTENT_PICK,
+    INTENT_PLACE,
+    LAUNCHER_EVENTS,
+    OPTITRACK_POSE,
+    PARTICIPANT_GAZE,
+    PARTICIPANT_HANDLE,
+    PARTICIPANT_TIP,
+    ROLES,
+    SCREEN_GAZE,
+    STREAMS,
+    Stream,
+)
+
 ROOT = "bc"
 
 
@@ -68,43 +90,33 @@ class SessionKeys:
         return parts[-1] if parts[2].startswith("@") else parts[2]
 
 
-# Well-known (role, stream) pairs and the message type each carries. docs/protocol.md lists them.
-OPTITRACK_POSE = ("optitrack", "pose")
-EYETRACKER_GAZE = ("eyetracker", "gaze")
-HANDLE_EVENTS = ("handle", "events")
-FUSION_GAZE = ("fusion", "gaze")
-FUSION_TIP = ("fusion", "tip")
-GAME_STATE = ("game", "state")
-GAME_EVENTS = ("game", "events")
-GAME_POINTER = ("game", "pointer")  # manual play: the game window's pointer, buttons and keys
-PARTICIPANT_GAZE = ("participant", "gaze")
-PARTICIPANT_TIP = ("participant", "tip")
-PARTICIPANT_HANDLE = ("participant", "handle")
-INTENT_PICK = ("intent", "pick")
-INTENT_PLACE = ("intent", "place")
-LAUNCHER_EVENTS = ("launcher", "events")
-SCREEN_GAZE = ("screen", "gaze")  # imported datasets: gaze on an instruction screen beside the task
-
-STREAM_TYPES: dict[tuple[str, str], str] = {
-    OPTITRACK_POSE: "RigidBodyPose",
-    EYETRACKER_GAZE: "GazeRay",
-    HANDLE_EVENTS: "HandleEvent",
-    FUSION_GAZE: "ScreenGaze",
-    FUSION_TIP: "TipPosition",
-    GAME_STATE: "GameState",
-    GAME_EVENTS: "GameEvent",
-    GAME_POINTER: "PointerSample",
-    PARTICIPANT_GAZE: "GazeSegment",
-    PARTICIPANT_TIP: "TipSegment",
-    PARTICIPANT_HANDLE: "HandleCommand",
-    INTENT_PICK: "IntentPrediction",
-    INTENT_PLACE: "IntentPrediction",
-    LAUNCHER_EVENTS: "SessionEvent",
-    SCREEN_GAZE: "ScreenGaze",
-}
-
-#: Every role measures its host clock against the launcher's and publishes ``<role>/clock``
-#: (one entry per role, not a wildcard, so a lookup stays one dict access). Mirrors config.ROLE_NAMES.
-CLOCK_STREAM = "clock"
-CLOCK_ROLES = ("recorder", "game", "optitrack", "eyetracker", "handle", "fusion", "participant", "predictor")
+# The streams and roles are declared in runtime/streams.py; these are derived from them.
+STREAM_TYPES: dict[tuple[str, str], str] = {s.pair: s.type_name for s in STREAMS}
+#: Every role measures its host clock against the launcher's and publishes ``<role>/clock`` (one
+#: entry per role, not a wildcard, so a lookup stays one dict access).
+CLOCK_ROLES = tuple(r.name for r in ROLES)
 STREAM_TYPES.update({(role, CLOCK_STREAM): "ClockOffset" for role in CLOCK_ROLES})
+
+__all__ = [
+    "CLOCK_ROLES",
+    "CLOCK_STREAM",
+    "EYETRACKER_GAZE",
+    "FUSION_GAZE",
+    "FUSION_TIP",
+    "GAME_EVENTS",
+    "GAME_POINTER",
+    "GAME_STATE",
+    "HANDLE_EVENTS",
+    "INTENT_PICK",
+    "INTENT_PLACE",
+    "LAUNCHER_EVENTS",
+    "OPTITRACK_POSE",
+    "PARTICIPANT_GAZE",
+    "PARTICIPANT_HANDLE",
+    "PARTICIPANT_TIP",
+    "ROOT",
+    "SCREEN_GAZE",
+    "STREAM_TYPES",
+    "SessionKeys",
+    "Stream",
+]

@@ -36,7 +36,6 @@ from runtime.config import SessionConfig
 from runtime.messages import (
     GameEvent,
     GameState,
-    IntentPrediction,
     RoleStatus,
     SessionControl,
     SessionEvent,
@@ -300,12 +299,12 @@ class Launcher:
             settings = BusSettings(self.session_id, self.info.connect, self.info.multicast_scouting, security)
             with self.connect(settings) as bus, StatusView(self.board, self.view_enabled):
                 self.control = bus.publisher_at(bus.keys.control, SessionControl)
-                self.session_events = bus.publisher(*keys.LAUNCHER_EVENTS, SessionEvent)
-                bus.subscribe(bus.keys.all_status, RoleStatus, self.on_status)
-                bus.subscribe(bus.keys.data(*keys.GAME_STATE), GameState, self.on_state)
-                bus.subscribe(bus.keys.data(*keys.GAME_EVENTS), GameEvent, self.events.put)
+                self.session_events = bus.publisher(keys.LAUNCHER_EVENTS)
+                bus.subscribe_key(bus.keys.all_status, RoleStatus, self.on_status)
+                bus.subscribe(keys.GAME_STATE, self.on_state)
+                bus.subscribe(keys.GAME_EVENTS, self.events.put)
                 for stream in (keys.INTENT_PICK, keys.INTENT_PLACE):
-                    bus.subscribe(bus.keys.data(*stream), IntentPrediction, self.board.update_prediction)
+                    bus.subscribe(stream, self.board.update_prediction)
                 try:
                     self.start_roles()
                     bus.set_state("running")

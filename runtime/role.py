@@ -31,6 +31,7 @@ from runtime.config import SessionConfig, load_config_json
 from runtime.keys import SessionKeys
 from runtime.messages import SessionControl
 from runtime.security import client_security
+from runtime.streams import ROLES, ROUTER
 
 log = logging.getLogger(__name__)
 #: How often a role started by the launcher checks that the launcher is still there.
@@ -38,18 +39,8 @@ ORPHAN_POLL_S = 0.25
 #: After the launcher died, how long a role may take to finish (the recorder its file) before it exits.
 ORPHAN_EXIT_S = 8.0
 
-#: role name → module with ``main(ctx: RoleContext) -> int``.
-ROLE_MODULES = {
-    "router": "runtime.router",
-    "recorder": "recorder.role",
-    "game": "game.role",
-    "optitrack": "devices.optitrack",
-    "eyetracker": "devices.eyetracker",
-    "handle": "devices.handle",
-    "fusion": "devices.fusion",
-    "participant": "devices.participant.role",
-    "predictor": "predictor.role",
-}
+#: role name → module with ``main(ctx: RoleContext) -> int`` (declared in runtime/streams.py).
+ROLE_MODULES = {r.name: r.module for r in (ROUTER, *ROLES)}
 
 
 @dataclass(frozen=True)
@@ -132,7 +123,7 @@ class RoleContext:
         self.stop.is_set()  # the work before the bus (loading a model, say) is not a hang
         with Bus(self.bus_settings(), self.role, self.clock, self.stop.loop_age_s) as bus:
             if listen_control:
-                bus.subscribe(self.keys.control, SessionControl, self._on_control)
+                bus.subscribe_key(self.keys.control, SessionControl, self._on_control)
             yield bus
 
     def _on_control(self, msg: SessionControl) -> None:

@@ -17,19 +17,11 @@ from typing import Any
 import zenoh
 
 from runtime.keys import SessionKeys
+from runtime.streams import LAUNCHER, ROLES
 
-#: Every process that opens a bus, and the data-key role chunks each may publish.
-PUBLISHERS: dict[str, tuple[str, ...]] = {
-    "launcher": ("launcher",),
-    "recorder": ("recorder",),
-    "game": ("game",),
-    "optitrack": ("optitrack",),
-    "eyetracker": ("eyetracker",),
-    "handle": ("handle",),
-    "fusion": ("fusion",),
-    "participant": ("participant",),
-    "predictor": ("predictor", "intent"),
-}
+#: Every process that opens a bus, and the data-key role chunks each may publish (from the role
+#: table in runtime/streams.py).
+PUBLISHERS: dict[str, tuple[str, ...]] = {r.name: r.key_chunks for r in (LAUNCHER, *ROLES)}
 
 
 class SecurityError(Exception):

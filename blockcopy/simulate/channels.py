@@ -6,6 +6,7 @@ does and writes what would travel on zenoh into the open trial's recording, each
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import msgspec
 
@@ -14,6 +15,7 @@ from runtime.config import SessionConfig
 from runtime.keys import SessionKeys
 from runtime.messages import ClockOffset, Message, SessionEvent, encode
 from runtime.recording import RecordingWriter
+from runtime.streams import ROLES, Stream, clock_stream
 
 MS = 1_000_000
 S = 1_000_000_000
@@ -21,15 +23,10 @@ S = 1_000_000_000
 LATENCY_NS = 1 * MS
 #: MCAP chunk size of batch recordings (fewer, larger chunks than live: nothing is flushed early).
 CHUNK_BYTES = 4 * 1024 * 1024
-#: The data streams each role publishes (its ``<role>/clock`` measurements name them).
-ROLE_STREAMS: dict[str, tuple[tuple[str, str], ...]] = {
-    "recorder": (),
-    "game": (keys.GAME_EVENTS, keys.GAME_STATE),
-    "optitrack": (keys.OPTITRACK_POSE,),
-    "eyetracker": (keys.EYETRACKER_GAZE,),
-    "handle": (keys.HANDLE_EVENTS,),
-    "fusion": (keys.FUSION_GAZE, keys.FUSION_TIP),
-    "participant": (keys.PARTICIPANT_GAZE, keys.PARTICIPANT_HANDLE, keys.PARTICIPANT_TIP),
+#: The data streams each role publishes in a simulated session (its ``<role>/clock``
+#: measurements name them): what runtime/streams.py declares, less manual play's.
+ROLE_STREAMS: dict[str, tuple[Stream[Any], ...]] = {
+    r.name: tuple(s for s in r.publishes if s.only is None) for r in ROLES
 }
 
 
@@ -41,7 +38,7 @@ class SimulatedBus:
         self.config = config
         self._keys = SessionKeys(config.session.session_id)
         self._seq: dict[str, int] = {}
-        self._key_cache: dict[tuple[str, str], str] = {}
+        self._key_cache: dict[Stream[Any], str] = {}
         self._order = 0
         self._buffer: list[tuple[int, int, str, Message]] = []
         self.writer: RecordingWriter | None = None
@@ -51,13 +48,13 @@ class SimulatedBus:
         """Whether a trial's file is open (samples between trials are numbered, not written)."""
         return self.writer is not None
 
-    def key(self, stream: tuple[str, str]) -> str:
+    def key(self, stream: Stream[Any]) -> str:
         key = self._key_cache.get(stream)
         if key is None:
             key = self._key_cache[stream] = self._keys.data(*stream)
         return key
 
-    def publish(self, stream: tuple[str, str], msg: Message) -> Message:
+    def publish(self, stream: Stream[Any], msg: Message) -> Message:
         """Stamp the stream's next ``seq`` (as a live publisher does) and queue it for the file."""
         key = self.key(stream)
         seq = self._seq.get(key, 0)
@@ -66,7 +63,7 @@ class SimulatedBus:
         self.queue(key, stamped)
         return stamped
 
-    def next_seq(self, stream: tuple[str, str], n: int) -> int:
+    def next_seq(self, stream: Stream[Any], n: int) -> int:
         """Take ``n`` sequence numbers of ``stream`` at once; returns the first."""
         key = self.key(stream)
         first = self._seq.get(key, 0)
@@ -108,7 +105,7 @@ class SimulatedBus:
         """Every role's clock measurement, as each role's bus publishes it: in one process there is
         one clock, so every offset and round trip is 0."""
         for role in self.config.roles.enabled():
-            own = (role, keys.CLOCK_STREAM)
+            own = clock_stream(role)
             published = sorted(self.key(k) for k in (*ROLE_STREAMS.get(role, ()), own))
             self.publish(
                 own,

@@ -16,12 +16,10 @@ from devices.gaipat.records import TableEvent
 from devices.gaipat.source import FigureData
 from devices.gaipat.tables import Fault
 from devices.gaipat.world import PLACE_TOLERANCE_MM, Figure
-from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, SessionKeys
+from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, SCREEN_GAZE, SessionKeys
 from runtime.messages import GameEvent, Message
 from runtime.recording import RecordingWriter
 
-#: The instruction screen's gaze; not (yet) one of ``runtime.keys.STREAM_TYPES``.
-SCREEN_GAZE = ("screen", "gaze")
 TRACKERS = {"remote": ("Fovio FX3", "Tobii 4C"), "head_mounted": ("Pupil Labs Core", "Pupil Labs Core")}
 
 

@@ -51,12 +51,12 @@ def main(ctx: RoleContext) -> int:
     )
     with ctx.open_bus() as bus:
         pubs: Publishers = {
-            GazeSegment: bus.publisher(*keys.PARTICIPANT_GAZE, GazeSegment),
-            TipSegment: bus.publisher(*keys.PARTICIPANT_TIP, TipSegment),
-            HandleCommand: bus.publisher(*keys.PARTICIPANT_HANDLE, HandleCommand),
+            GazeSegment: bus.publisher(keys.PARTICIPANT_GAZE),
+            TipSegment: bus.publisher(keys.PARTICIPANT_TIP),
+            HandleCommand: bus.publisher(keys.PARTICIPANT_HANDLE),
         }
-        bus.subscribe(ctx.keys.data(*keys.GAME_STATE), GameState, inbox.put)
-        bus.subscribe(ctx.keys.data(*keys.GAME_EVENTS), GameEvent, inbox.put)
+        bus.subscribe(keys.GAME_STATE, inbox.put)
+        bus.subscribe(keys.GAME_EVENTS, inbox.put)
         bus.set_state("ready")
         while not ctx.stop.is_set():
             state = newest_state(inbox, participant)

@@ -11,14 +11,15 @@ from mcap.reader import make_reader
 from numpy.typing import NDArray
 
 from predictor.errors import DatasetError
+from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
 from runtime.messages import GameEvent, GameState, ScreenGaze
 from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
 
 FloatArray = NDArray[np.float64]
 
-GAZE_STREAM = "/fusion/gaze"
-STATE_STREAM = "/game/state"
-EVENTS_STREAM = "/game/events"
+GAZE_STREAM = FUSION_GAZE.suffix
+STATE_STREAM = GAME_STATE.suffix
+EVENTS_STREAM = GAME_EVENTS.suffix
 
 
 @dataclass

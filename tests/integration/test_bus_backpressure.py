@@ -20,6 +20,7 @@ import zenoh
 
 from runtime.bus import Bus, BusSettings, zenoh_config
 from runtime.clock import SessionClock
+from runtime.keys import OPTITRACK_POSE
 from runtime.messages import RigidBodyPose
 from tests.support.roles import free_port, wait_for
 from tests.support.samples import sample_message
@@ -49,8 +50,8 @@ def test_a_receiver_starved_past_zenohs_default_loses_nothing() -> None:
     launcher = Bus(settings, "launcher", clock, serve_clock=True)  # serves the clock, as in a session
     receiver, sender = Bus(settings, "fusion", clock), Bus(settings, "optitrack", clock)
     with zenoh.open(zenoh_config("router", [endpoint], [])), launcher, receiver, sender:
-        receiver.subscribe(receiver.keys.data("optitrack", "pose"), RigidBodyPose, on_pose)
-        pub = sender.publisher("optitrack", "pose", RigidBodyPose)
+        receiver.subscribe(OPTITRACK_POSE, on_pose)
+        pub = sender.publisher(OPTITRACK_POSE)
         wait_for(lambda: pub.matching, 10, "the subscription to reach the publisher")
         t0 = time.monotonic()
         for _ in range(SAMPLES):

@@ -78,7 +78,7 @@ def test_spray_every_key(tmp_path: Path) -> None:
         info = session.info
         settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]
         with Bus(settings, "intruder", session.clock) as bus:
-            bus.subscribe(bus.keys.all_status, RoleStatus, lambda s: statuses.__setitem__(s.role, s))
+            bus.subscribe_key(bus.keys.all_status, RoleStatus, lambda s: statuses.__setitem__(s.role, s))
             targets = [(bus.keys.data(*rs), t) for rs, t in keys.STREAM_TYPES.items()]
             targets += [(bus.keys.data("nobody", "nothing"), "none"), (bus.keys.control, "SessionControl")]
             pubs = {key: bus.session.declare_publisher(key) for key, _ in targets}

@@ -123,12 +123,12 @@ def test_game_role_picks_publishes_state_at_rate_and_stops(session: Session) -> 
     keys = SessionKeys(info.session_id)
     got = Received()
     with Bus(BusSettings(info.session_id, info.connect), "launcher", clock) as bus:
-        bus.subscribe(keys.status("game"), RoleStatus, got.on_status)
-        bus.subscribe(keys.data(*GAME_STATE), GameState, got.on_state)
-        bus.subscribe(keys.data(*GAME_EVENTS), GameEvent, got.on_event)
+        bus.subscribe_key(keys.status("game"), RoleStatus, got.on_status)
+        bus.subscribe(GAME_STATE, got.on_state)
+        bus.subscribe(GAME_EVENTS, got.on_event)
         control = bus.publisher_at(keys.control, SessionControl)
-        tips = bus.publisher(*FUSION_TIP, TipPosition)
-        handle = bus.publisher(*HANDLE_EVENTS, HandleEvent)
+        tips = bus.publisher(FUSION_TIP)
+        handle = bus.publisher(HANDLE_EVENTS)
 
         wait_for(lambda: got.status is not None and got.status.state == "ready", 20, session.log_tail())
         wait_for(lambda: control.matching and tips.matching and handle.matching, 5, "the game's subscribers")

@@ -71,7 +71,7 @@ def watch_heartbeats(info: dict[str, object], role: str, gaps: list[float], stop
         last[:] = [now]
 
     with Bus(settings, "observer", clock) as bus:
-        bus.subscribe(bus.keys.status(role), RoleStatus, on_status)
+        bus.subscribe_key(bus.keys.status(role), RoleStatus, on_status)
         stop.wait()
 
 

@@ -47,7 +47,7 @@ class RoleProcess:
 
     def __post_init__(self) -> None:
         self._control = self.bus.publisher_at(self.keys.control, SessionControl)
-        self.bus.subscribe(self.keys.status(self.role), RoleStatus, self.status.append)
+        self.bus.subscribe_key(self.keys.status(self.role), RoleStatus, self.status.append)
 
     def log_tail(self) -> str:
         return self.log.read_text(errors="replace")[-3000:]

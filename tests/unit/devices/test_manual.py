@@ -150,10 +150,10 @@ def test_the_keyboard_handle_publishes_the_game_windows_buttons(tmp_path: Path) 
     ctx = make_context("handle", info)
     received: list[HandleEvent] = []
     with ctx.open_bus(listen_control=False) as bus:
-        bus.subscribe(ctx.keys.data(*HANDLE_EVENTS), HandleEvent, received.append)
+        bus.subscribe(HANDLE_EVENTS, received.append)
         role = threading.Thread(target=run_keyboard_handle, args=(ctx, bus))
         role.start()
-        pointer = bus.publisher(*GAME_POINTER, PointerSample)
+        pointer = bus.publisher(GAME_POINTER)
         time.sleep(0.2)  # the role's subscriber is declared
         for t, buttons, keys in [(10, 0, ()), (20, LEFT_BUTTON, ()), (30, LEFT_BUTTON, ("r",)), (40, 0, ())]:
             pointer.publish(PointerSample(t_ns=t, x_mm=1.0, y_mm=2.0, buttons=buttons, keys=keys))

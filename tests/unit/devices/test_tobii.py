@@ -160,7 +160,7 @@ def test_the_role_publishes_every_sample_of_the_tracker(
     ctx = make_context("eyetracker", info)
     received: list[GazeRay] = []
     with ctx.open_bus(listen_control=False) as bus:
-        bus.subscribe(ctx.keys.data(*EYETRACKER_GAZE), GazeRay, received.append)
+        bus.subscribe(EYETRACKER_GAZE, received.append)
         role = threading.Thread(target=run_tobii, args=(ctx, bus))
         role.start()
         deadline = time.monotonic() + 5

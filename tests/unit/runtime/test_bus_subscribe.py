@@ -27,7 +27,7 @@ def peers() -> Iterator[tuple[zenoh.Session, Bus, list[RigidBodyPose]]]:
     bus = Bus(BusSettings("bustest", (endpoint,)), "fusion", clock, serve_clock=True)
     with zenoh.open(zenoh_config("peer", [endpoint], [])) as sender, bus:
         received: list[RigidBodyPose] = []
-        bus.subscribe(KEY, RigidBodyPose, received.append)
+        bus.subscribe_key(KEY, RigidBodyPose, received.append)
         time.sleep(0.3)  # the subscription reaches the sender
         yield sender, bus, received
 
