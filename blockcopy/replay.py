@@ -36,7 +36,13 @@ from runtime.config import (
     load_config_json,
     load_config_text,
 )
-from runtime.recording import CONFIG_ATTACHMENT, SESSION_METADATA, RecordingError, read_metadata
+from runtime.recording import (
+    CONFIG_ATTACHMENT,
+    SESSION_METADATA,
+    RecordingError,
+    SessionMetadata,
+    read_session_metadata,
+)
 from runtime.schema import ConfigError
 from runtime.streams import Stream
 
@@ -56,26 +62,23 @@ DEVICE_ROLES: dict[Stream[Any], type[OptitrackRole | EyetrackerRole | HandleRole
 }
 
 
-def session_metadata(path: Path | str) -> dict[str, str]:
+def session_metadata(path: Path | str) -> SessionMetadata:
     """The recording's ``blockcopy.session`` metadata; :class:`ReplayError` for a file that is not
     a readable recording (missing, empty, cut, random bytes, another program's MCAP)."""
     try:
-        meta = read_metadata(path)
+        return read_session_metadata(path)
     except OSError as err:
         raise ReplayError(f"{path}: cannot read ({err.strerror})") from err
     except RecordingError as err:
         raise ReplayError(str(err)) from err
-    if SESSION_METADATA not in meta:
-        raise ReplayError(f"{path}: no {SESSION_METADATA} metadata: not a blockcopy recording")
-    return meta[SESSION_METADATA]
 
 
 def recorded_config(path: Path | str) -> SessionConfig:
     """The resolved config a recording carries (metadata ``config``, else the attached YAML)."""
     meta = session_metadata(path)
     try:
-        if "config" in meta:
-            return load_config_json(meta["config"])
+        if meta.config:
+            return load_config_json(meta.config)
         with open(path, "rb") as f:
             for attachment in make_reader(f).iter_attachments():
                 if attachment.name == CONFIG_ATTACHMENT:
@@ -91,8 +94,10 @@ def recorded_config(path: Path | str) -> SessionConfig:
 def recorded_trial(path: Path | str) -> TrialConfig:
     meta = session_metadata(path)
     try:
-        return TrialConfig(meta["trial_name"], int(meta["seed"]), meta.get("practice") == "true")
-    except (KeyError, ValueError) as err:
+        if not meta.trial_name or meta.seed is None:
+            raise ValueError("no trial_name or seed")
+        return TrialConfig(meta.trial_name, meta.seed, meta.practice)
+    except ValueError as err:
         raise ReplayError(f"{path}: {SESSION_METADATA} metadata has no usable trial_name and seed") from err
 
 

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from runtime.keys import OPTITRACK_POSE
 from runtime.messages import RigidBodyPose
-from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
+from runtime.recording import RecordingError, read_messages, read_session_metadata
 
 Array = NDArray[np.float64]
 
@@ -265,9 +265,9 @@ def corner_points(periods: Sequence[StillPeriod], corners: int = 4) -> dict[str,
 
 def tip_from_recording(recording: Path | str) -> tuple[float, float, float]:
     """``robot.tip_m`` of the config the recording was made with."""
-    meta = read_metadata(recording).get(SESSION_METADATA, {})
+    config = read_session_metadata(recording, required=False).config
     try:
-        tip = json.loads(meta["config"])["robot"]["tip_m"]
+        tip = json.loads(config)["robot"]["tip_m"]
         return (float(tip[0]), float(tip[1]), float(tip[2]))
     except (KeyError, ValueError, TypeError, IndexError) as err:
         raise CalibrationError(f"{recording}: no robot.tip_m in its config; give the tip") from err

@@ -38,7 +38,7 @@ from predictor.errors import DatasetError
 from predictor.series import FloatArray, grid_ns, resample
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
 from runtime.messages import GameEvent, GameState, ScreenGaze
-from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
+from runtime.recording import SESSION_METADATA, RecordingError, SessionMetadata, read_messages, read_metadata
 
 Action: TypeAlias = Literal["pick", "place"]
 ACTIONS: tuple[Action, ...] = ("pick", "place")
@@ -76,18 +76,18 @@ class TrialInfo:
                 f"{path}: metadata {SESSION_METADATA!r} has no 'participant' (keys: {sorted(meta)})"
             )
         try:
-            trial = int(meta.get("trial", "0"))
-        except ValueError as err:
-            raise DatasetError(f"{path}: metadata trial {meta['trial']!r} is not an integer") from err
+            typed = SessionMetadata.from_mcap(meta, path)
+        except RecordingError as err:
+            raise DatasetError(str(err)) from err
         return cls(
             path=str(path),
-            participant=meta["participant"],
-            session=meta.get("session", ""),
-            trial=trial,
-            trial_name=meta.get("trial_name", ""),
-            practice=meta.get("practice", "false").lower() == "true",
-            source=meta.get("source", ""),
-            setup=meta.get("setup", ""),
+            participant=typed.participant,
+            session=typed.session,
+            trial=typed.trial,
+            trial_name=typed.trial_name,
+            practice=typed.practice,
+            source=typed.source,
+            setup=typed.extra.get("setup", ""),
             metadata=dict(meta),
         )
 

@@ -29,7 +29,7 @@ from runtime.messages import (
     ahead_of_clock,
     decode,
 )
-from runtime.recording import RecordingError, RecordingWriter, trial_file_name
+from runtime.recording import RecordingError, RecordingWriter, SessionMetadata, trial_file_name
 from runtime.role import RoleContext
 
 log = logging.getLogger(__name__)
@@ -130,20 +130,20 @@ class Recorder:
         self.close()
         cfg = self.ctx.config
         path = trial_file(self.ctx.session_dir, control.trial, control.trial_name)
-        meta = {
-            "study": cfg.session.study,
-            "participant": cfg.session.participant,
-            "session": self.ctx.info.session_id,
-            "trial": str(control.trial),
-            "trial_name": control.trial_name,
-            "seed": str(control.seed),
-            "practice": "true" if control.practice else "false",
-            "source": "replay" if cfg.roles.replayed_from() else "live",
-            "replayed_from": cfg.roles.replayed_from() or "",
-            "time_scale": str(self.ctx.info.time_scale),
-            "epoch_ns": str(self.ctx.info.epoch_ns),
-            "config": cfg.to_json(),
-        }
+        meta = SessionMetadata(
+            study=cfg.session.study,
+            participant=cfg.session.participant,
+            session=self.ctx.info.session_id,
+            trial=control.trial,
+            trial_name=control.trial_name,
+            seed=control.seed,
+            practice=control.practice,
+            source="replay" if cfg.roles.replayed_from() else "live",
+            replayed_from=cfg.roles.replayed_from() or "",
+            time_scale=self.ctx.info.time_scale,
+            epoch_ns=self.ctx.info.epoch_ns,
+            config=cfg.to_json(),
+        )
         self.writer = RecordingWriter(path, meta, config_yaml=cfg.to_yaml())
         self.game_state_ns = None
         self.trial = control

@@ -14,7 +14,7 @@ from runtime import keys
 from runtime.config import SessionConfig
 from runtime.keys import SessionKeys
 from runtime.messages import ClockOffset, Message, SessionEvent, encode
-from runtime.recording import RecordingWriter
+from runtime.recording import RecordingWriter, SessionMetadata
 from runtime.streams import ROLES, Stream, clock_stream
 
 MS = 1_000_000
@@ -85,7 +85,7 @@ class SimulatedBus:
                 writer.write_raw(key, type(msg).__name__, encode(msg), log_ns, msg)
         self._buffer.clear()
 
-    def open(self, path: Path, metadata: dict[str, str]) -> None:
+    def open(self, path: Path, metadata: SessionMetadata) -> None:
         """Start recording a trial into ``path``."""
         cfg = self.config
         self.writer = RecordingWriter(

@@ -18,6 +18,7 @@ needs a command that is not yet known.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +32,7 @@ from runtime import keys
 from runtime.clocksync import SYNC_PERIOD_S
 from runtime.config import SessionConfig, TrialConfig
 from runtime.messages import GameEvent, GameState
-from runtime.recording import trial_file_name
+from runtime.recording import SessionMetadata, trial_file_name
 
 log = logging.getLogger(__name__)
 
@@ -109,20 +110,19 @@ class BatchSession:
 
     def _open(self, index: int, trial: TrialConfig) -> None:
         cfg = self.config
-        meta = {
-            "study": cfg.session.study,
-            "participant": cfg.session.participant,
-            "session": str(cfg.session.session_id),
-            "trial": str(index),
-            "trial_name": trial.name,
-            "seed": str(trial.seed),
-            "practice": "true" if trial.practice else "false",
-            "source": "batch",
-            "replayed_from": "",
-            "time_scale": "inf",
-            "epoch_ns": "0",
-            "config": cfg.to_json(),
-        }
+        meta = SessionMetadata(
+            study=cfg.session.study,
+            participant=cfg.session.participant,
+            session=str(cfg.session.session_id),
+            trial=index,
+            trial_name=trial.name,
+            seed=trial.seed,
+            practice=trial.practice,
+            source="batch",
+            time_scale=math.inf,
+            epoch_ns=0,
+            config=cfg.to_json(),
+        )
         path = self.session_dir / trial_file_name(index, trial.name)
         self.bus.open(path, meta)
         self.files.append(path)

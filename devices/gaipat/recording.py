@@ -18,7 +18,7 @@ from devices.gaipat.tables import Fault
 from devices.gaipat.world import PLACE_TOLERANCE_MM, Figure
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, SCREEN_GAZE, SessionKeys
 from runtime.messages import GameEvent, Message
-from runtime.recording import RecordingWriter
+from runtime.recording import RecordingWriter, SessionMetadata
 
 TRACKERS = {"remote": ("Fovio FX3", "Tobii 4C"), "head_mounted": ("Pupil Labs Core", "Pupil Labs Core")}
 
@@ -44,29 +44,19 @@ class ImportedFigure:
     gaze_without_data: dict[str, int]
 
 
-def metadata(fig: FigureDir, setup: Setup, figure: Figure, clock: FigureClock) -> dict[str, str]:
+def metadata(fig: FigureDir, setup: Setup, figure: Figure, clock: FigureClock) -> SessionMetadata:
     info = setup.participants.get(fig.participant)
     kind = info.setup if info else "unknown"
     table_tracker, screen_tracker = TRACKERS.get(kind, ("unknown", "unknown"))
     steps = [{"step": c.step, "block": c.block, "cell": c.id, "level": c.level} for c in figure.cells]
-    meta = {
-        "study": "gaipat",
-        "source": "gaipat",
+    extra = {
         "dataset": str(setup.root.resolve()),
         "license": "LGPL-2.1",
-        "participant": fig.participant,
-        "session": session_id(fig.participant),
-        "trial": str(figure.index),
-        "trial_name": fig.figure,
         "figure": fig.figure,
-        "seed": "0",
-        "practice": "false",
         "setup": kind,
         "posture": info.position if info else "unknown",
         "tracker": table_tracker,
         "screen_tracker": screen_tracker,
-        "time_scale": "1",
-        "epoch_ns": str(clock.epoch_ns),
         "table_width_mm": f"{figure.frame.width_mm:g}",
         "table_height_mm": f"{figure.frame.height_mm:g}",
         "screen_width_mm": f"{SCREEN.width_mm:g}",
@@ -75,8 +65,20 @@ def metadata(fig: FigureDir, setup: Setup, figure: Figure, clock: FigureClock) -
         "steps": json.dumps(steps),
     }
     if info:
-        meta.update({f"calibration_{k}": v for k, v in info.calibration.items()})
-    return meta
+        extra.update({f"calibration_{k}": v for k, v in info.calibration.items()})
+    return SessionMetadata(
+        study="gaipat",
+        source="gaipat",
+        participant=fig.participant,
+        session=session_id(fig.participant),
+        trial=figure.index,
+        trial_name=fig.figure,
+        seed=0,
+        practice=False,
+        time_scale=1.0,
+        epoch_ns=clock.epoch_ns,
+        extra=extra,
+    )
 
 
 def _events(

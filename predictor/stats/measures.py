@@ -15,7 +15,7 @@ from predictor.errors import DatasetError
 from predictor.stats.fixations import fixations
 from predictor.stats.looks import dwells, final_look
 from predictor.stats.reading import TrialData, load_trial_data
-from runtime.recording import SESSION_METADATA, find_recordings, read_metadata
+from runtime.recording import find_recordings, read_session_metadata
 
 LONG_LOSS_NS = 500_000_000
 
@@ -134,8 +134,7 @@ def measure(paths: Iterable[Path], include_practice: bool = False) -> Measures:
     """Measure every (non-practice) recording named or found under ``paths``."""
     m = Measures()
     for path in find_recordings(paths):
-        meta = read_metadata(path).get(SESSION_METADATA, {})
-        if meta.get("practice", "false").lower() == "true" and not include_practice:
+        if read_session_metadata(path, required=False).practice and not include_practice:
             continue
         measure_trial(load_trial_data(path), m)
     if not m.trials:

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from predictor.errors import DatasetError
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
 from runtime.messages import GameEvent, GameState, ScreenGaze
-from runtime.recording import SESSION_METADATA, RecordingError, read_messages, read_metadata
+from runtime.recording import RecordingError, read_messages, read_session_metadata
 
 FloatArray = NDArray[np.float64]
 
@@ -53,7 +53,7 @@ def _topics(path: Path) -> list[str]:
 
 def load_trial_data(path: Path) -> TrialData:
     """The streams of one recording that the statistics need."""
-    meta = read_metadata(path).get(SESSION_METADATA, {})
+    participant = read_session_metadata(path, required=False).participant
     gaze: list[ScreenGaze] = []
     states: list[GameState] = []
     events: list[GameEvent] = []
@@ -91,4 +91,4 @@ def load_trial_data(path: Path) -> TrialData:
         idx = np.where(np.isnan(p[:, 0]), 0, np.arange(len(p)))  # a missing object stays put
         objects[oid] = (p[np.maximum.accumulate(idx)], sizes[oid])
     state_t = np.array([s.t_ns for s in states], dtype=np.int64)
-    return TrialData(str(path), meta.get("participant", ""), t, xy, eye, events, state_t, objects)
+    return TrialData(str(path), participant, t, xy, eye, events, state_t, objects)
