@@ -58,10 +58,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
 
 
 def drain(ctx: RoleContext) -> list[SessionControl]:
-    out = []
-    while not ctx.controls.empty():
-        out.append(ctx.controls.get_nowait())
-    return out
+    return ctx.controls.take()
 
 
 def run_tobii(ctx: RoleContext, bus: Bus) -> int:

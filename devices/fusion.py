@@ -10,7 +10,6 @@ an invalid sample, never an exception or an absurd valid one.
 from __future__ import annotations
 
 import bisect
-import queue
 import time
 from collections import deque
 
@@ -18,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from runtime import keys
-from runtime.bus import Bus, Publisher
+from runtime.bus import Bus, Inbox, Publisher
 from runtime.config import robot_geometry, screen_geometry
 from runtime.geometry import (
     Array,
@@ -175,30 +174,33 @@ class Fusion:
         return points[:, :2], distance, hit, on
 
 
+#: Samples taken from the inbox at once: the main loop checks in between batches (a backlog of
+#: thousands on a loaded machine must not look like a hung loop).
+TAKE_AT_ONCE = 256
+
+
 def main(ctx: RoleContext) -> int:
     fusion = Fusion(screen_geometry(ctx.config), robot_geometry(ctx.config))
-    inbox: queue.SimpleQueue[RigidBodyPose | GazeRay] = queue.SimpleQueue()
     held: deque[tuple[float, GazeRay]] = deque()  # gaze samples waiting for their pose
     last_pose_s: float | None = None  # when the newest pose arrived (monotonic)
     with ctx.open_bus() as bus:
         tip_pub = bus.publisher(keys.FUSION_TIP)
         gaze_pub = bus.publisher(keys.FUSION_GAZE)
-        bus.subscribe(keys.OPTITRACK_POSE, inbox.put)
-        bus.subscribe(keys.EYETRACKER_GAZE, inbox.put)
+        inbox: Inbox[RigidBodyPose | GazeRay] = bus.inbox(keys.OPTITRACK_POSE, keys.EYETRACKER_GAZE)
         bus.set_state("ready")
         while not ctx.stop.is_set():
-            try:
-                msg = inbox.get(timeout=0.05 if held else 0.1)
-            except queue.Empty:
-                msg = None
-            if isinstance(msg, RigidBodyPose):
-                last_pose_s = time.monotonic()
-                tip = tip_pub.publish(fusion.on_pose(msg))
-                if msg.valid and not tip.valid:
-                    bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
-            elif msg is not None:
-                held.append((time.monotonic(), msg))
-            release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
+            batch = inbox.take(timeout_s=0.05 if held else 0.1, limit=TAKE_AT_ONCE)
+            for msg in batch:
+                if isinstance(msg, RigidBodyPose):
+                    last_pose_s = time.monotonic()
+                    tip = tip_pub.publish(fusion.on_pose(msg))
+                    if msg.valid and not tip.valid:
+                        bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
+                else:
+                    held.append((time.monotonic(), msg))
+                release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
+            if not batch:
+                release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
     return 0
 
 

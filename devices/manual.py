@@ -26,14 +26,13 @@ the gaze may lag the pointer by one pose (a few mm); at rest they agree exactly.
 from __future__ import annotations
 
 import logging
-import queue
 import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from runtime import keys
-from runtime.bus import Bus
+from runtime.bus import Bus, Inbox
 from runtime.clock import Ticker
 from runtime.config import ScreenSection, robot_geometry, screen_geometry
 from runtime.geometry import Pose, RobotGeometry, Screen, body_pose_for_tip, look_rotation, matrix_to_quat
@@ -164,7 +163,7 @@ class LatestPointer:
         self._bus = bus
         self._lock = threading.Lock()
         self.latest: PointerSample | None = None
-        self.samples: queue.SimpleQueue[PointerSample] = queue.SimpleQueue()
+        self.samples: Inbox[PointerSample] = Inbox()
         bus.subscribe(GAME_POINTER, self._on_sample)
 
     def _on_sample(self, sample: PointerSample) -> None:
@@ -227,12 +226,9 @@ def run_keyboard_handle(ctx: RoleContext, bus: Bus) -> int:
     pub = bus.publisher(keys.HANDLE_EVENTS)
     bus.set_state("ready", "trigger: left button or Space; rotate: R or right button")
     previous: PointerSample | None = None
-    while not ctx.stop.is_set():
-        try:
-            sample = pointer.samples.get(timeout=0.05)
-        except queue.Empty:
-            continue
-        for kind in handle_kinds(previous, sample):
-            pub.publish(HandleEvent(t_ns=sample.t_ns, device_t_ns=sample.t_ns, kind=kind))
-        previous = sample
+    for batch in pointer.samples.batches(ctx.stop, timeout_s=0.05):
+        for sample in batch:
+            for kind in handle_kinds(previous, sample):
+                pub.publish(HandleEvent(t_ns=sample.t_ns, device_t_ns=sample.t_ns, kind=kind))
+            previous = sample
     return 0

@@ -222,10 +222,8 @@ class Player(Generic[M]):
 
 
 def next_control(ctx: RoleContext, timeout_s: float) -> SessionControl | None:
-    try:
-        return ctx.controls.get(timeout=timeout_s) if timeout_s > 0 else ctx.controls.get_nowait()
-    except queue.Empty:
-        return None
+    taken = ctx.controls.take(timeout_s, limit=1)
+    return taken[0] if taken else None
 
 
 def replay_file(ctx: RoleContext, role: str) -> Path:

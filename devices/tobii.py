@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import logging
 import math
-import queue
 from collections.abc import Mapping
 from types import ModuleType
 from typing import Any
@@ -41,7 +40,7 @@ import numpy as np
 
 from devices.backends import BackendError
 from runtime import keys
-from runtime.bus import Bus
+from runtime.bus import Bus, Inbox
 from runtime.messages import GazeRay, Vec3
 from runtime.role import RoleContext
 
@@ -161,7 +160,7 @@ def run_tobii(ctx: RoleContext, bus: Bus) -> int:
     tracker = find_tracker(sdk, ctx, bus)
     if tracker is None:
         return 0
-    inbox: queue.SimpleQueue[tuple[dict[str, Any], int, int]] = queue.SimpleQueue()
+    inbox: Inbox[tuple[dict[str, Any], int, int]] = Inbox()
 
     def on_gaze(sample: dict[str, Any]) -> None:  # the SDK's thread: only queue
         inbox.put((sample, ctx.clock.now_ns(), int(sdk.get_system_time_stamp())))
@@ -174,12 +173,9 @@ def run_tobii(ctx: RoleContext, bus: Bus) -> int:
     tracker.subscribe_to(sdk.EYETRACKER_NOTIFICATION_CONNECTION_LOST, on_lost, as_dictionary=True)
     try:
         bus.set_state("ready", f"Tobii {tracker.model} {tracker.serial_number}")
-        while not ctx.stop.is_set():
-            try:
-                sample, now_ns, now_us = inbox.get(timeout=POLL_S)
-            except queue.Empty:
-                continue
-            pub.publish(to_message(sample, now_ns, now_us, ctx.clock.time_scale, bus))
+        for batch in inbox.batches(ctx.stop, timeout_s=POLL_S):
+            for sample, now_ns, now_us in batch:
+                pub.publish(to_message(sample, now_ns, now_us, ctx.clock.time_scale, bus))
     finally:
         tracker.unsubscribe_from(sdk.EYETRACKER_NOTIFICATION_CONNECTION_LOST, on_lost)
         tracker.unsubscribe_from(sdk.EYETRACKER_GAZE_DATA, on_gaze)

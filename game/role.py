@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
-import queue
+from typing import Any
 
 import pygame
 
@@ -30,7 +30,7 @@ from game.layout import Layout
 from game.pointer import PointerTracker
 from game.render import Renderer
 from game.runner import Input, TrialRunner, game_params
-from runtime.bus import Bus, Publisher
+from runtime.bus import Bus, Inbox, Publisher
 from runtime.clock import SessionClock, Ticker
 from runtime.keys import (
     FUSION_TIP,
@@ -43,6 +43,7 @@ from runtime.keys import (
 )
 from runtime.messages import GameState
 from runtime.role import RoleContext
+from runtime.streams import Stream
 
 log = logging.getLogger(__name__)
 
@@ -50,26 +51,9 @@ log = logging.getLogger(__name__)
 MAX_WAIT_S = 0.05
 
 
-def subscribe_inputs(
-    ctx: RoleContext, bus: Bus, inbox: queue.SimpleQueue[Input], with_predictions: bool
-) -> None:
-    bus.subscribe(FUSION_TIP, inbox.put)
-    bus.subscribe(HANDLE_EVENTS, inbox.put)
-    if with_predictions:
-        bus.subscribe(INTENT_PICK, inbox.put)
-        bus.subscribe(INTENT_PLACE, inbox.put)
-
-
-def take_inputs(inbox: queue.SimpleQueue[Input], timeout_s: float) -> list[Input]:
-    """Everything queued; if nothing is, wait up to ``timeout_s`` for the first item."""
-    items: list[Input] = []
-    try:
-        items.append(inbox.get(timeout=timeout_s) if timeout_s > 0 else inbox.get_nowait())
-        while True:
-            items.append(inbox.get_nowait())
-    except queue.Empty:
-        pass
-    return items
+def input_streams(with_predictions: bool) -> tuple[Stream[Any], ...]:
+    """What the game takes in: the tip and the handle, and the predictions it shows."""
+    return (FUSION_TIP, HANDLE_EVENTS, *((INTENT_PICK, INTENT_PLACE) if with_predictions else ()))
 
 
 def seconds_until(clock: SessionClock, t_ns: int) -> float:
@@ -84,14 +68,14 @@ class GameRole:
         self, ctx: RoleContext, bus: Bus, display: Display, runner: TrialRunner, states: Publisher[GameState]
     ) -> None:
         self.ctx, self.bus, self.display, self.runner, self.states = ctx, bus, display, runner, states
-        self.inbox: queue.SimpleQueue[Input] = queue.SimpleQueue()
+        self.inbox: Inbox[Input] = bus.inbox(*input_streams(ctx.config.game.show_prediction))
         self._detail = "idle"  # main has announced it
 
     def run(self) -> None:
         ctx, clock = self.ctx, self.ctx.clock
         ticker = Ticker(clock, ctx.config.game.state_rate_hz)
         while not ctx.stop.is_set():
-            inputs = take_inputs(self.inbox, seconds_until(clock, ticker.next_ns))
+            inputs = self.inbox.take(seconds_until(clock, ticker.next_ns))
             self.apply_controls()
             self.runner.feed(inputs)
             if clock.now_ns() >= ticker.next_ns:
@@ -105,17 +89,13 @@ class GameRole:
         self.screenshot(None)
 
     def apply_controls(self) -> None:
-        try:
-            while True:
-                control = self.ctx.controls.get_nowait()
-                if control.command == "start_trial":
-                    self.runner.start_trial(control.trial, control.seed, self.ctx.clock.now_ns())
-                    log.info("trial %d started (seed %d)", control.trial, control.seed)
-                elif control.command == "end_trial" and self.runner.active:
-                    self.runner.end_trial()
-                    self.screenshot(control.trial)
-        except queue.Empty:
-            pass
+        for control in self.ctx.controls.take():
+            if control.command == "start_trial":
+                self.runner.start_trial(control.trial, control.seed, self.ctx.clock.now_ns())
+                log.info("trial %d started (seed %d)", control.trial, control.seed)
+            elif control.command == "end_trial" and self.runner.active:
+                self.runner.end_trial()
+                self.screenshot(control.trial)
 
     def show_detail(self) -> None:
         detail = self.runner.detail()
@@ -158,7 +138,6 @@ def main(ctx: RoleContext) -> int:
         events = bus.publisher(GAME_EVENTS)
         states = bus.publisher(GAME_STATE)
         role = GameRole(ctx, bus, display, TrialRunner(params, events.publish), states)
-        subscribe_inputs(ctx, bus, role.inbox, cfg.game.show_prediction)
         if mode == "window":
             publish_pointer(ctx, bus, display, renderer)
         bus.set_state("ready", "idle")

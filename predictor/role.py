@@ -7,7 +7,6 @@ empty and on ``intent/place`` while it holds a piece (see :class:`~predictor.liv
 from __future__ import annotations
 
 import logging
-import queue
 from pathlib import Path
 
 from threadpoolctl import threadpool_limits
@@ -17,6 +16,7 @@ from predictor.live import LivePredictor
 from predictor.online import OnlineScorer
 from predictor.persist import load_models
 from runtime import keys
+from runtime.bus import Inbox
 from runtime.messages import GameState, ScreenGaze
 from runtime.role import RoleContext
 
@@ -49,7 +49,6 @@ def main(ctx: RoleContext) -> int:
     except PredictorError as err:
         log.error("predictor: cannot load %s: %s", cfg.model, err)
         return 2
-    inbox: queue.SimpleQueue[GameState | ScreenGaze] = queue.SimpleQueue()
     # One BLAS thread: the matrices are small, and a second thread spinning on a busy 2-core
     # machine turns a 0.03 ms product into milliseconds (measured: p99 0.08 ms vs 5.9 ms).
     with threadpool_limits(1), ctx.open_bus() as bus:
@@ -57,17 +56,10 @@ def main(ctx: RoleContext) -> int:
             "pick": bus.publisher(keys.INTENT_PICK),
             "place": bus.publisher(keys.INTENT_PLACE),
         }
-        bus.subscribe(keys.GAME_STATE, inbox.put)
-        bus.subscribe(keys.FUSION_GAZE, inbox.put)
+        inbox: Inbox[GameState | ScreenGaze] = bus.inbox(keys.GAME_STATE, keys.FUSION_GAZE)
         bus.set_state("ready", f"model {cfg.model}")
         stale_ns = round(STALE_S * 1e9 * ctx.info.time_scale)
-        while not ctx.stop.is_set():
-            try:
-                batch = [inbox.get(timeout=0.1)]
-            except queue.Empty:
-                continue
-            while not inbox.empty() and len(batch) < MAX_BATCH:
-                batch.append(inbox.get_nowait())
+        for batch in inbox.batches(ctx.stop, timeout_s=0.1, limit=MAX_BATCH):
             newest_ns = max((m.t_ns for m in batch if isinstance(m, ScreenGaze)), default=0)
             for msg in batch:
                 if isinstance(msg, GameState):

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import logging
 import os
-import queue
 import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from recorder.recover import RecoveryError, is_finished, recover, recover_in_place
-from runtime.bus import Bus
+from runtime.bus import Bus, Inbox
 from runtime.keys import GAME_STATE, STREAM_TYPES
 from runtime.messages import (
     MAX_PAYLOAD_BYTES,
@@ -38,6 +37,8 @@ log = logging.getLogger(__name__)
 INBOX_SIZE = 20_000
 #: The longest the writer works through the queue before it looks at controls and stop again.
 DRAIN_SLICE_S = 0.05
+#: Samples taken from the queue at once (the slice's time is checked between batches).
+DRAIN_BATCH = 128
 #: At ``end_trial`` the recorder first takes in the game's stream up to the command's time (a
 #: loaded machine delivers it late, and the trial's ``trial_complete`` is in it), at most this long.
 END_CATCH_UP_S = 5.0
@@ -197,7 +198,7 @@ def main(ctx: RoleContext) -> int:
     # Bounded: when the writer falls behind, the zenoh callback blocks, which pushes back through
     # the transport to the publishers (congestion control BLOCK) instead of growing without limit
     # and losing the backlog if the recorder is stopped.
-    inbox: queue.Queue[tuple[str, bytes, int]] = queue.Queue(maxsize=INBOX_SIZE)
+    inbox: Inbox[tuple[str, bytes, int]] = Inbox(bound=INBOX_SIZE, when_full="block")
     recorder = Recorder(ctx)
     meter = RateMeter(ctx.info.time_scale)
     ctx.session_dir.mkdir(parents=True, exist_ok=True)
@@ -207,19 +208,15 @@ def main(ctx: RoleContext) -> int:
         bus.subscribe_raw(ctx.keys.all_data, lambda k, p: inbox.put((k, p, clock.now_ns())))
         bus.set_state("ready", "idle")
         while True:
-            try:
-                while True:
-                    control = ctx.controls.get_nowait()
-                    drain(inbox, recorder, meter, bus)
-                    if control.command == "prepare_trial":
-                        recorder.open(control)
-                        bus.set_state("running", f"recording {control.trial}")
-                    elif control.command == "end_trial":
-                        catch_up(inbox, recorder, meter, bus, control.t_ns)
-                        recorder.close()
-                        bus.set_state("running", f"closed {control.trial}")
-            except queue.Empty:
-                pass
+            for control in ctx.controls.take():
+                drain(inbox, recorder, meter, bus)
+                if control.command == "prepare_trial":
+                    recorder.open(control)
+                    bus.set_state("running", f"recording {control.trial}")
+                elif control.command == "end_trial":
+                    catch_up(inbox, recorder, meter, bus, control.t_ns)
+                    recorder.close()
+                    bus.set_state("running", f"closed {control.trial}")
             if ctx.stop.is_set():
                 drain(inbox, recorder, meter, bus)
                 break
@@ -230,7 +227,7 @@ def main(ctx: RoleContext) -> int:
 
 
 def catch_up(
-    inbox: queue.Queue[tuple[str, bytes, int]], recorder: Recorder, meter: RateMeter, bus: Bus, end_ns: int
+    inbox: Inbox[tuple[str, bytes, int]], recorder: Recorder, meter: RateMeter, bus: Bus, end_ns: int
 ) -> None:
     """Write what arrives until the game's stream is in up to ``end_ns`` (``END_CATCH_UP_S`` at most)."""
     deadline = time.monotonic() + END_CATCH_UP_S
@@ -242,7 +239,7 @@ def catch_up(
 
 
 def drain(
-    inbox: queue.Queue[tuple[str, bytes, int]],
+    inbox: Inbox[tuple[str, bytes, int]],
     recorder: Recorder,
     meter: RateMeter,
     bus: Bus,
@@ -250,10 +247,9 @@ def drain(
 ) -> None:
     """Write everything queued; with ``timeout_s``, first wait that long for something to arrive."""
     deadline = time.monotonic() + DRAIN_SLICE_S
-    try:
-        item = inbox.get(timeout=timeout_s) if timeout_s else inbox.get_nowait()
-        while True:
-            key, payload, recv_ns = item
+    batch = inbox.take(timeout_s, limit=DRAIN_BATCH)
+    while batch:
+        for key, payload, recv_ns in batch:
             fault = recorder.write(key, payload, recv_ns)
             if fault is None:
                 meter.add(key)
@@ -265,11 +261,9 @@ def drain(
                     bus.fault(kind, f"recorder: could not write a sample on {key}: {why}")
                 else:
                     bus.fault(f"rejected_{kind}", f"recorder: rejected a {kind} sample on {key}: {why}")
-            if time.monotonic() > deadline:  # back to the main loop: controls, stop, liveness
-                break
-            item = inbox.get_nowait()
-    except queue.Empty:
-        pass
+        if time.monotonic() > deadline:  # back to the main loop: controls, stop, liveness
+            break
+        batch = inbox.take(limit=DRAIN_BATCH)
     bus.rates_hz = meter.update()
     if recorder.writer is not None:
         recorder.writer.maybe_flush()

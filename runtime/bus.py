@@ -15,13 +15,14 @@ import contextlib
 import json
 import logging
 import os
+import queue
 import socket
 import threading
 import time
 from collections import defaultdict, deque
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Literal, TypeVar
 
 import msgspec
 import zenoh
@@ -45,6 +46,7 @@ from runtime.streams import Stream, clock_stream
 log = logging.getLogger(__name__)
 
 M = TypeVar("M", bound=Message)
+T = TypeVar("T")
 HEARTBEAT_S = 0.2
 #: How long a session waits for the router to accept it before ``zenoh.open`` fails.
 CONNECT_TIMEOUT_MS = 10_000
@@ -127,6 +129,54 @@ class RateLimitedLog:
             self._suppressed[kind] = 0
         else:
             self._suppressed[kind] += 1
+
+
+class Inbox(Generic[T]):
+    """What zenoh's threads (or a device SDK's) hand a role's main loop: the items of one or more
+    streams, in arrival order, taken in batches. ``put`` is the callback: short, it only queues.
+
+    ``bound``: the most it holds (``None``: unbounded). When full, ``when_full`` says what ``put``
+    does: ``block`` waits until the main loop has taken some, which pushes back through zenoh to the
+    publishers (congestion control BLOCK) so that nothing is lost (the recorder); ``drop`` drops
+    the item and counts it in :attr:`dropped`.
+    """
+
+    def __init__(self, bound: int | None = None, when_full: Literal["block", "drop"] = "block") -> None:
+        self.bound, self.when_full = bound, when_full
+        self._queue: queue.Queue[T] | queue.SimpleQueue[T] = (
+            queue.SimpleQueue() if bound is None else queue.Queue(maxsize=bound)
+        )
+        self.dropped = 0
+
+    def put(self, item: T) -> None:
+        if self.when_full == "drop" and isinstance(self._queue, queue.Queue):
+            try:
+                self._queue.put_nowait(item)
+            except queue.Full:
+                self.dropped += 1
+        else:
+            self._queue.put(item)
+
+    def take(self, timeout_s: float = 0.0, limit: int | None = None) -> list[T]:
+        """Everything queued, at most ``limit`` items; if nothing is, wait up to ``timeout_s`` for
+        the first."""
+        items: list[T] = []
+        try:
+            items.append(self._queue.get(timeout=timeout_s) if timeout_s > 0 else self._queue.get_nowait())
+            while limit is None or len(items) < limit:
+                items.append(self._queue.get_nowait())
+        except queue.Empty:
+            pass
+        return items
+
+    def batches(self, stop: threading.Event, timeout_s: float, limit: int | None = None) -> Iterator[list[T]]:
+        """Batches as :meth:`take` gives them (empty ones too, every ``timeout_s``: the loop stays
+        live) until ``stop`` is set."""
+        while not stop.is_set():
+            yield self.take(timeout_s, limit)
+
+    def empty(self) -> bool:
+        return self._queue.empty()
 
 
 class Publisher(Generic[M]):
@@ -336,6 +386,15 @@ class Bus:
     def publisher_at(self, key: str, cls: type[M], block: bool = True) -> Publisher[M]:
         """A publisher on any key of this session (the launcher's control key)."""
         return Publisher(self, key, cls, block)
+
+    def inbox(
+        self, *streams: Stream[Any], bound: int | None = None, when_full: Literal["block", "drop"] = "block"
+    ) -> Inbox[Any]:
+        """One :class:`Inbox` that every message of ``streams`` goes into, in arrival order."""
+        inbox: Inbox[Any] = Inbox(bound, when_full)
+        for stream in streams:
+            self.subscribe(stream, inbox.put)
+        return inbox
 
     def subscribe(self, stream: Stream[M], handler: Callable[[M], None]) -> None:
         """Call ``handler`` with each valid message of ``stream`` in this session (on zenoh's

@@ -14,7 +14,6 @@ import importlib
 import json
 import logging
 import os
-import queue
 import signal
 import sys
 import threading
@@ -25,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 
-from runtime.bus import Bus, BusSettings
+from runtime.bus import Bus, BusSettings, Inbox
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig, load_config_json
 from runtime.keys import SessionKeys
@@ -102,7 +101,8 @@ class RoleContext:
     config: SessionConfig
     clock: SessionClock
     stop: StopSignal = field(default_factory=StopSignal)
-    controls: queue.Queue[SessionControl] = field(default_factory=queue.Queue)
+    #: the launcher's commands, in order (the bus's control subscription puts them)
+    controls: Inbox[SessionControl] = field(default_factory=Inbox)
 
     @property
     def keys(self) -> SessionKeys:

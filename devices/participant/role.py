@@ -7,13 +7,11 @@ gaze, hand and finger actions as plans (``participant/gaze``, ``participant/tip`
 
 from __future__ import annotations
 
-import contextlib
-import queue
 from typing import Any
 
 from devices.participant.model import DEFAULT_LOOKAHEAD_NS, Population, SimulatedParticipant, load_population
 from runtime import keys
-from runtime.bus import Publisher
+from runtime.bus import Inbox, Publisher
 from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
 from runtime.role import RoleContext
 
@@ -40,7 +38,6 @@ def main(ctx: RoleContext) -> int:
     cfg = ctx.config.roles.participant
     assert cfg is not None
     population: Population = load_population(cfg.profile)
-    inbox: queue.SimpleQueue[GameState | GameEvent] = queue.SimpleQueue()
     participant = SimulatedParticipant(
         population.draw_for(cfg.seed),
         seed=cfg.seed,
@@ -55,8 +52,7 @@ def main(ctx: RoleContext) -> int:
             TipSegment: bus.publisher(keys.PARTICIPANT_TIP),
             HandleCommand: bus.publisher(keys.PARTICIPANT_HANDLE),
         }
-        bus.subscribe(keys.GAME_STATE, inbox.put)
-        bus.subscribe(keys.GAME_EVENTS, inbox.put)
+        inbox: Inbox[GameState | GameEvent] = bus.inbox(keys.GAME_STATE, keys.GAME_EVENTS)
         bus.set_state("ready")
         while not ctx.stop.is_set():
             state = newest_state(inbox, participant)
@@ -67,22 +63,14 @@ def main(ctx: RoleContext) -> int:
     return 0
 
 
-def newest_state(
-    inbox: queue.SimpleQueue[GameState | GameEvent], participant: SimulatedParticipant
-) -> GameState | None:
+def newest_state(inbox: Inbox[GameState | GameEvent], participant: SimulatedParticipant) -> GameState | None:
     """Wait up to 0.1 s for news; hand every event over in order and return only the newest state.
 
     A person looks at the screen as it is now, not at every frame they missed: on a slow machine
     the states queue up faster than they are looked at, and taking them one by one would leave
     the participant acting on an ever older picture of the game.
     """
-    try:
-        batch = [inbox.get(timeout=0.1)]
-    except queue.Empty:
-        return None
-    with contextlib.suppress(queue.Empty):
-        while True:
-            batch.append(inbox.get_nowait())
+    batch = inbox.take(timeout_s=0.1)
     state = None
     for msg in batch:
         if isinstance(msg, GameEvent):
