@@ -101,11 +101,14 @@ def recorded_trial(path: Path | str) -> TrialConfig:
         raise ReplayError(f"{path}: {SESSION_METADATA} metadata has no usable trial_name and seed") from err
 
 
-def recording_span_s(path: Path | str) -> float:
-    """Session seconds from the recording's trial start to its last device sample."""
+def recording_span_s(path: Path | str) -> tuple[float, float]:
+    """Session seconds from the recording's first device sample to its trial start (the lead), and
+    from the trial start to its last device sample."""
     samples, start_ns, _ = read_trial(path, DEVICE_ROLES)
+    firsts = [stream[0].t_ns for stream in samples.values() if stream]
     ends = [stream[-1].t_ns for stream in samples.values() if stream]
-    return max(0.0, (max(ends, default=start_ns) - start_ns) / 1e9)
+    lead_s = max(0.0, (start_ns - min(firsts, default=start_ns)) / 1e9)
+    return lead_s, max(0.0, (max(ends, default=start_ns) - start_ns) / 1e9)
 
 
 def replay_roles(roles: RolesSection, path: Path, topics: list[str]) -> RolesSection:
@@ -148,13 +151,14 @@ def replay_config(
     path = Path(file).resolve()
     config = recorded_config(path)
     topics = recorded_topics(path)
-    span_s = recording_span_s(path)
+    lead_s, span_s = recording_span_s(path)
     session = replace(
         config.session,
         session_id=session_id,
         time_scale=speed,
         trials=[recorded_trial(path)],
         duration_s=span_s + END_MARGIN_REAL_S * speed,
+        first_trial_after_s=lead_s + END_MARGIN_REAL_S * speed,
         output_dir=SessionSection().output_dir,
     )
     game = replace(config.game, screenshot=screenshot)

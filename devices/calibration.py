@@ -27,12 +27,10 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from runtime.keys import OPTITRACK_POSE
-from runtime.messages import RigidBodyPose
-from runtime.recording import RecordingError, read_messages, read_session_metadata
+from runtime.recording import RecordingError, TrialRecording, read_session_metadata
 
 Array = NDArray[np.float64]
 
-POSE_KEY_SUFFIX = OPTITRACK_POSE.suffix
 #: Smallest singular-value ratio of the pivot system: below it the poses swing about one axis only
 #: (or hardly at all), which leaves the tip undetermined along that axis.
 MIN_PIVOT_CONDITION = 0.02
@@ -183,11 +181,7 @@ class PoseSamples:
 
 def load_poses(recording: Path | str) -> PoseSamples:
     """Every valid ``RigidBodyPose`` on a ``…/optitrack/pose`` channel, in time order."""
-    poses = [
-        m.message
-        for m in read_messages(recording)
-        if m.key.endswith(POSE_KEY_SUFFIX) and isinstance(m.message, RigidBodyPose) and m.message.valid
-    ]
+    poses = [p for p in TrialRecording.open(recording, (OPTITRACK_POSE,)).of(OPTITRACK_POSE) if p.valid]
     if not poses:
         raise CalibrationError(f"{recording}: no valid optitrack/pose samples")
     return PoseSamples(

@@ -32,8 +32,10 @@ from runtime.geometry_vectorised import intersect_many, matvec, quat_to_matrix_m
 from runtime.messages import MAX_ABS_MM, GazeRay, RigidBodyPose, ScreenGaze, TipPosition
 from runtime.role import RoleContext
 
-#: Poses kept to find the one at a gaze sample's time.
-POSE_HISTORY = 512
+#: Poses kept to find the one at a gaze sample's time: 200 s of session time at 120 Hz, so that a
+#: gaze stream that is seconds (real) behind the poses at 20x on a loaded machine still finds its
+#: pose (512 poses, 0.2 s of real time at 20x, lost it and fused a different point).
+POSE_HISTORY = 24_000
 #: A gaze sample is fused with the newest pose taken at least this long before it (session ns).
 #: The choice is then deterministic (the same whatever order the streams arrive in, so a replay
 #: fuses exactly what the live session fused) without waiting for the next pose: at 120 Hz the
@@ -43,8 +45,10 @@ POSE_LAG_NS = 10_000_000
 #: and a gaze fused with an older pose would differ from its replay); it is fused without it once
 #: no pose has arrived for this long (real seconds: no pose stream, or it stopped)...
 GAZE_HOLD_S = 0.5
-#: ... or once it has waited this long in all (real seconds), which bounds the held samples.
-GAZE_HOLD_MAX_S = 3.0
+#: ... or once it has waited this long in all (real seconds), which bounds the held samples; far
+#: beyond any lag of a live pose stream (3 s, the bound before, was reached at 20x on a loaded
+#: machine, and the gaze was fused with a stale pose).
+GAZE_HOLD_MAX_S = 30.0
 
 
 def body_pose(msg: RigidBodyPose) -> Pose | None:
@@ -109,8 +113,9 @@ class Fusion:
     def __init__(self, screen: Screen, robot: RobotGeometry):
         self.screen, self.robot = screen, robot
         self.pose: Pose | None = None
-        self._times: deque[int] = deque(maxlen=POSE_HISTORY)
-        self._poses: deque[Pose | None] = deque(maxlen=POSE_HISTORY)
+        # lists, not deques: bisect indexes them (a deque's middle costs O(n)); trimmed in halves
+        self._times: list[int] = []
+        self._poses: list[Pose | None] = []
 
     @property
     def pose_horizon_ns(self) -> int | None:
@@ -125,6 +130,8 @@ class Fusion:
         if not self._times or msg.t_ns >= self._times[-1]:
             self._times.append(msg.t_ns)
             self._poses.append(pose)
+            if len(self._times) > 2 * POSE_HISTORY:
+                del self._times[:POSE_HISTORY], self._poses[:POSE_HISTORY]
         self.pose = pose
         tip = tip_on_screen(self.screen, self.robot, pose) if pose is not None else None
         if tip is None or not bounded(*tip):

@@ -27,7 +27,7 @@ import queue
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Generic, Literal, TypeVar
+from typing import Any, Generic, TypeVar
 
 import msgspec
 from mcap.reader import make_reader
@@ -41,7 +41,8 @@ from runtime.config import (
 from runtime.messages import GameEvent, Message, SessionControl
 from runtime.recording import (
     RecordingError,
-    read_messages,
+    StartSource,
+    TrialRecording,
 )
 from runtime.role import RoleContext
 from runtime.streams import Stream
@@ -54,8 +55,6 @@ M = TypeVar("M", bound=Message)
 POLL_S = 0.05
 #: Real seconds to wait for the game's ``trial_start`` after ``start_trial`` before using the command.
 GAME_START_WAIT_S = 2.0
-
-StartSource = Literal["game", "launcher", "first_sample"]
 
 
 class ReplayError(BackendError):
@@ -107,29 +106,14 @@ def read_trial(
 ) -> tuple[dict[Stream[Any], list[Message]], int, StartSource]:
     """The samples of each of ``role_streams`` that the recording has (in ``t_ns`` order), and
     the recorded trial's start (see the module's docstring) and where it came from."""
-    topics = recorded_topics(path)
-    by_topic = {t: rs for rs in role_streams if (t := topic_for(topics, rs)) is not None}
-    game = topic_for(topics, keys.GAME_EVENTS)
-    launcher = topic_for(topics, keys.LAUNCHER_EVENTS)
-    wanted = [*by_topic, *(t for t in (game, launcher) if t is not None)]
-    samples: dict[Stream[Any], list[Message]] = {rs: [] for rs in by_topic.values()}
-    starts: dict[str, int] = {}
+    streams = list(role_streams)
     try:
-        for rec in read_messages(path, wanted):
-            if rec.key in by_topic:
-                samples[by_topic[rec.key]].append(rec.message)
-            elif getattr(rec.message, "kind", None) == "trial_start":
-                starts.setdefault("game" if rec.key == game else "launcher", rec.message.t_ns)
+        trial = TrialRecording.open(path, (*streams, keys.GAME_EVENTS, keys.LAUNCHER_EVENTS))
     except RecordingError as err:
         raise ReplayError(str(err)) from err
-    for stream in samples.values():
-        stream.sort(key=lambda m: m.t_ns)
-    if "game" in starts:
-        return samples, starts["game"], "game"
-    if "launcher" in starts:
-        return samples, starts["launcher"], "launcher"
-    firsts = [stream[0].t_ns for stream in samples.values() if stream]
-    return samples, min(firsts, default=0), "first_sample"
+    samples: dict[Stream[Any], list[Message]] = {s: trial.of(s) for s in streams if s in trial.topics}
+    start_ns, source = trial.trial_start()
+    return samples, start_ns, source
 
 
 def load_track(path: Path | str, role_stream: Stream[M]) -> RecordedTrack[M]:

@@ -30,15 +30,14 @@ from pathlib import Path
 from typing import Literal, TypeAlias
 
 import numpy as np
-from mcap.reader import make_reader
 from numpy.typing import NDArray
 
 from predictor.candidates import PickContext, PlaceContext
 from predictor.errors import DatasetError
-from predictor.series import FloatArray, grid_ns, resample
+from predictor.series import FloatArray, grid_ns, hold_rows, resample
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
 from runtime.messages import GameEvent, GameState, ScreenGaze
-from runtime.recording import SESSION_METADATA, RecordingError, SessionMetadata, read_messages, read_metadata
+from runtime.recording import SESSION_METADATA, RecordingError, SessionMetadata, TrialRecording, read_metadata
 
 Action: TypeAlias = Literal["pick", "place"]
 ACTIONS: tuple[Action, ...] = ("pick", "place")
@@ -198,42 +197,16 @@ class _Streams:
     topics: dict[str, str] = field(default_factory=dict)
 
 
-def _stream_topics(path: Path) -> list[str] | None:
-    """The recording's channels this module reads (None: no summary, read every channel)."""
-    with open(path, "rb") as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except Exception as err:  # the mcap reader raises many types on corrupt input
-            raise RecordingError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
-    if summary is None:
-        return None
-    ends = (GAZE_STREAM, STATE_STREAM, EVENTS_STREAM)
-    return [c.topic for c in summary.channels.values() if c.topic.endswith(ends)]
-
-
 def _read_streams(path: Path) -> _Streams:
-    # Only the three channels, in file order (each stream is sorted below): decoding every channel
-    # in log-time order took about three times as long.
-    streams = _Streams()
-    for rec in read_messages(path, _stream_topics(path), log_time_order=False):
-        msg = rec.message
-        if rec.key.endswith(GAZE_STREAM) and isinstance(msg, ScreenGaze):
-            streams.gaze.append(msg)
-            streams.topics["gaze"] = rec.key
-        elif rec.key.endswith(STATE_STREAM) and isinstance(msg, GameState):
-            streams.states.append(msg)
-            streams.topics["states"] = rec.key
-        elif rec.key.endswith(EVENTS_STREAM) and isinstance(msg, GameEvent):
-            streams.events.append(msg)
+    trial = TrialRecording.open(path, (FUSION_GAZE, GAME_STATE, GAME_EVENTS))
+    streams = _Streams(trial.of(FUSION_GAZE), trial.of(GAME_STATE), trial.of(GAME_EVENTS))
+    streams.topics = {"gaze": trial.topics.get(FUSION_GAZE, ""), "states": trial.topics.get(GAME_STATE, "")}
     for name in ("gaze", "states", "events"):
         if not getattr(streams, name):
             raise DatasetError(
                 f"{path}: no {name} messages (channels ending in {GAZE_STREAM}, "
                 f"{STATE_STREAM}, {EVENTS_STREAM} are needed)"
             )
-    streams.gaze.sort(key=lambda m: m.t_ns)
-    streams.states.sort(key=lambda m: m.t_ns)
-    streams.events.sort(key=lambda m: (m.t_ns, m.seq))
     _check_span(path, streams.topics["gaze"], streams.gaze)
     _check_objects(path, streams.topics["states"], streams.states)
     return streams
@@ -287,16 +260,10 @@ def _object_positions(states: list[GameState], grid: NDArray[np.int64]) -> tuple
             pos[i, col[o.id]] = (o.x_mm, o.y_mm)
     # An object missing from a state keeps its previous position.
     for j in range(len(ids)):
-        pos[:, j] = _hold_rows(pos[:, j])
+        pos[:, j] = hold_rows(pos[:, j])
     state_t = np.array([s.t_ns for s in states], dtype=np.int64)
     at = np.clip(np.searchsorted(state_t, grid, side="right") - 1, 0, len(states) - 1)
     return ids, pos[at]
-
-
-def _hold_rows(a: FloatArray) -> FloatArray:
-    idx = np.where(np.isnan(a[:, 0]), 0, np.arange(len(a)))
-    np.maximum.accumulate(idx, out=idx)
-    return a[idx]
 
 
 def load_trial(path: Path, rate_hz: float = DEFAULT_RATE_HZ) -> tuple[TrialSeries, _Streams]:

@@ -36,7 +36,7 @@ from predictor.plots import paper_points
 from predictor.report_figures import plot_accuracy, plot_profile
 from runtime import keys
 from runtime.messages import GameEvent, GameState, IntentPrediction
-from runtime.recording import SESSION_METADATA, RecordedMessage, RecordingError, read_messages, read_metadata
+from runtime.recording import SESSION_METADATA, RecordedMessage, RecordingError, TrialRecording, read_metadata
 
 log = logging.getLogger(__name__)
 
@@ -75,17 +75,15 @@ def read_trial(path: Path) -> TrialRecord:
     """The states, events and online predictions of ``path``; :class:`ReportError` without any
     prediction channel (the session ran without the predictor role)."""
     try:
-        trial = TrialRecord(read_metadata(path).get(SESSION_METADATA, {}))
-        for rec in read_messages(path):
-            m = rec.message
-            if isinstance(m, GameState) and rec.key.endswith(keys.GAME_STATE.suffix):
-                trial.states.append(m)
-            elif isinstance(m, GameEvent) and rec.key.endswith(keys.GAME_EVENTS.suffix):
-                trial.events.append(m)
-            elif isinstance(m, IntentPrediction):
-                for action, suffix in INTENT_STREAMS.items():
-                    if rec.key.endswith(suffix):
-                        trial.predictions[action].append(rec)
+        recording = TrialRecording.open(
+            path, (keys.GAME_STATE, keys.GAME_EVENTS, keys.INTENT_PICK, keys.INTENT_PLACE), keep_records=True
+        )
+        trial = TrialRecord(
+            read_metadata(path).get(SESSION_METADATA, {}),
+            recording.of(keys.GAME_STATE),
+            recording.of(keys.GAME_EVENTS),
+            {"pick": recording.records(keys.INTENT_PICK), "place": recording.records(keys.INTENT_PLACE)},
+        )
     except RecordingError as err:
         raise ReportError(str(err)) from err
     except OSError as err:  # missing, a directory, unreadable
@@ -97,10 +95,6 @@ def read_trial(path: Path) -> TrialRecord:
         )
     if not trial.states:
         raise ReportError(f"{path}: no game states (channel ending in {keys.GAME_STATE.suffix})")
-    trial.states.sort(key=lambda s: s.t_ns)
-    trial.events.sort(key=lambda e: (e.t_ns, e.seq))
-    for recs in trial.predictions.values():
-        recs.sort(key=lambda r: r.message.t_ns)
     return trial
 
 

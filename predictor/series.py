@@ -67,6 +67,14 @@ def fill_hold(d: FloatArray) -> FloatArray:
     return out
 
 
+def hold_rows(a: FloatArray) -> FloatArray:
+    """Each row whose first column is NaN holds the last valid row before it (an object missing
+    from a game state stays where it was); leading NaN rows take the first row (NaN if it is)."""
+    idx = np.where(np.isnan(a[:, 0]), 0, np.arange(len(a)))
+    np.maximum.accumulate(idx, out=idx)
+    return a[idx]
+
+
 def fill_interpolate(d: FloatArray) -> FloatArray:
     """Each inner gap is linearly interpolated between its neighbours; a trailing gap holds the last
     valid value; a leading gap stays NaN (nothing is known before it)."""

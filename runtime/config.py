@@ -78,6 +78,15 @@ class SessionSection:
         default=None,
         metadata=doc("session length in session seconds, for sessions without a game", gt=0, le=86400),
     )
+    first_trial_after_s: float = field(
+        default=0.0,
+        metadata=doc(
+            "session seconds the session clock reads before the first trial starts (a replay sets it to"
+            " how long its recording ran before the trial, so no replayed sample is stamped before 0)",
+            ge=0,
+            le=3600,
+        ),
+    )
     trials: list[TrialConfig] = field(
         default_factory=default_trials, metadata=doc("trials in order", min_items=1)
     )

@@ -33,6 +33,7 @@ from runtime import keys
 from runtime.bus import Bus, BusSettings, Publisher
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig
+from runtime.keys import SessionKeys
 from runtime.messages import (
     GameEvent,
     GameState,
@@ -43,6 +44,7 @@ from runtime.messages import (
 from runtime.role import SessionInfo
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
+from runtime.streams import ROLES
 from runtime.supervision import HangJudge, probe
 
 log = logging.getLogger(__name__)
@@ -50,6 +52,9 @@ log = logging.getLogger(__name__)
 STOP_GRACE_S = 3.0
 POLL_S = 0.02
 KILL_GRACE_S = 1.5
+#: Real seconds a replayed trial may wait, without any role taking in a sample, for its roles to take
+#: in every replayed sample (fusion and the game can be far behind on a loaded machine).
+REPLAY_DRAIN_S = 30.0
 
 
 class SessionFailed(Exception):
@@ -450,6 +455,13 @@ class Launcher:
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"recording {index}", 10.0, "the recorder's file"
             )
+        not_before_ns = round(cfg.session.first_trial_after_s * 1e9)
+        if index == 0 and self.clock.now_ns() < not_before_ns:
+            self.wait_until(
+                lambda: self.clock.now_ns() >= not_before_ns,
+                cfg.session.first_trial_after_s / cfg.session.time_scale + 30,
+                "the first trial's start time",
+            )
         self.publish_event("trial_start", detail=name)
         start = command("start_trial")
         start_ns = start.t_ns
@@ -474,6 +486,11 @@ class Launcher:
             self.wait_until(
                 lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, ""
             )
+            if cfg.roles.replayed_from() is not None:
+                drained, progress = self.replay_drained()
+                self.wait_until(
+                    drained, REPLAY_DRAIN_S, "the replayed samples to be taken in", since=progress
+                )
         time.sleep(0.2)  # let the last samples of the trial reach the recorder
         self.trial_command = None
         self.publish_event("trial_end", detail=name)
@@ -483,6 +500,46 @@ class Launcher:
             self.wait_until(
                 lambda: self.board.detail_of("recorder") == f"closed {index}", 10.0, "the recorder to close"
             )
+
+    def replay_drained(self) -> tuple[Callable[[], bool], Callable[[], float]]:
+        """For a replay session's trial: whether every replay role has published its whole track
+        and every role has taken in every sample of the replayed streams and of what fusion made of
+        them (its ``received:`` and ``rejected*:`` counts on those keys equal the publisher's
+        ``sent:``), so that the trial ends only once fusion and the game have seen the last samples,
+        however far behind a loaded machine puts them; and when those counts last moved."""
+        replaying = [
+            role
+            for role in ("optitrack", "eyetracker", "handle")
+            if (section := getattr(self.config.roles, role)) is not None and section.backend == "replay"
+        ]
+        keys_of = SessionKeys(self.session_id)
+        watched = {
+            keys_of.data(*stream)
+            for spec in ROLES
+            if spec.name in (*replaying, "fusion")
+            for stream in spec.publishes
+        }
+        last = [time.monotonic(), -1.0]
+
+        def drained() -> bool:
+            sent: dict[str, int] = {}
+            taken: dict[tuple[str, str], int] = {}
+            for st in list(self.board.status.values()):
+                for name, n in st.counters.items():
+                    kind, _, key = name.partition(":")
+                    if key not in watched:
+                        continue
+                    if kind == "sent":
+                        sent[key] = sent.get(key, 0) + n
+                    elif kind == "received" or kind.startswith("rejected"):
+                        taken[(st.role, key)] = taken.get((st.role, key), 0) + n
+            total = float(sum(taken.values()))
+            if total != last[1]:
+                last[:] = [time.monotonic(), total]
+            finished = all((self.board.detail_of(r) or "").startswith("replayed") for r in replaying)
+            return finished and all(n >= sent.get(key, 0) for (_, key), n in taken.items())
+
+        return drained, lambda: last[0]
 
     def _stall_report(self, limit_s: float) -> str:
         """Who stopped making progress: the roles (and the placements) idle for half the limit."""

@@ -7,15 +7,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 from numpy.typing import NDArray
 
 from predictor.errors import DatasetError
+from predictor.series import FloatArray, hold_rows
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE
-from runtime.messages import GameEvent, GameState, ScreenGaze
-from runtime.recording import RecordingError, read_messages, read_session_metadata
-
-FloatArray = NDArray[np.float64]
+from runtime.messages import GameEvent
+from runtime.recording import TrialRecording
 
 GAZE_STREAM = FUSION_GAZE.suffix
 STATE_STREAM = GAME_STATE.suffix
@@ -36,42 +34,15 @@ class TrialData:
     objects: dict[str, tuple[FloatArray, float]]  # id -> (positions per state (n, 2), size)
 
 
-def _topics(path: Path) -> list[str]:
-    with open(path, "rb") as f:
-        try:
-            summary = make_reader(f).get_summary()
-        except Exception as err:
-            raise RecordingError(f"{path}: not a readable MCAP file ({err})") from err
-    if summary is None:
-        return []
-    return [
-        c.topic
-        for c in summary.channels.values()
-        if c.topic.endswith((GAZE_STREAM, STATE_STREAM, EVENTS_STREAM))
-    ]
-
-
 def load_trial_data(path: Path) -> TrialData:
     """The streams of one recording that the statistics need."""
-    participant = read_session_metadata(path, required=False).participant
-    gaze: list[ScreenGaze] = []
-    states: list[GameState] = []
-    events: list[GameEvent] = []
-    for rec in read_messages(path, _topics(path)):
-        m = rec.message
-        if isinstance(m, ScreenGaze):
-            gaze.append(m)
-        elif isinstance(m, GameState):
-            states.append(m)
-        elif isinstance(m, GameEvent):
-            events.append(m)
+    trial = TrialRecording.open(path, (FUSION_GAZE, GAME_STATE, GAME_EVENTS))
+    participant = trial.metadata.participant
+    gaze, states, events = trial.of(FUSION_GAZE), trial.of(GAME_STATE), trial.of(GAME_EVENTS)
     if not gaze or not states or not events:
         raise DatasetError(
             f"{path}: needs gaze, game state and game events (got {len(gaze)}, {len(states)}, {len(events)})"
         )
-    gaze.sort(key=lambda g: g.t_ns)
-    states.sort(key=lambda s: s.t_ns)
-    events.sort(key=lambda e: (e.t_ns, e.seq))
     t = np.array([g.t_ns for g in gaze], dtype=np.int64)
     xy = np.array(
         [(g.x_mm, g.y_mm) if g.valid and g.x_mm is not None else (math.nan, math.nan) for g in gaze]
@@ -87,8 +58,6 @@ def load_trial_data(path: Path) -> TrialData:
             sizes[o.id] = o.size_mm
     objects: dict[str, tuple[FloatArray, float]] = {}
     for oid, j in col.items():
-        p = pos[:, j]
-        idx = np.where(np.isnan(p[:, 0]), 0, np.arange(len(p)))  # a missing object stays put
-        objects[oid] = (p[np.maximum.accumulate(idx)], sizes[oid])
+        objects[oid] = (hold_rows(pos[:, j]), sizes[oid])
     state_t = np.array([s.t_ns for s in states], dtype=np.int64)
     return TrialData(str(path), participant, t, xy, eye, events, state_t, objects)
