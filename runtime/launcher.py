@@ -537,7 +537,25 @@ class Launcher:
             if total != last[1]:
                 last[:] = [time.monotonic(), total]
             finished = all((self.board.detail_of(r) or "").startswith("replayed") for r in replaying)
-            return finished and all(n >= sent.get(key, 0) for (_, key), n in taken.items())
+            return (
+                finished
+                and all(n >= sent.get(key, 0) for (_, key), n in taken.items())
+                and fusion_done(self.board.status.get("fusion"))
+            )
+
+        def fusion_done(status: RoleStatus | None) -> bool:
+            """Fusion has published a tip per pose and a gaze point per ray it received (its sent
+            counts would otherwise still grow after the status that the others are compared with)."""
+            if status is None:
+                return True
+            c = status.counters
+            return all(
+                c.get(f"sent:{keys_of.data(*out)}", 0) >= c.get(f"received:{keys_of.data(*source)}", 0)
+                for out, source in (
+                    (keys.FUSION_TIP, keys.OPTITRACK_POSE),
+                    (keys.FUSION_GAZE, keys.EYETRACKER_GAZE),
+                )
+            )
 
         return drained, lambda: last[0]
 
