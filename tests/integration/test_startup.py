@@ -18,9 +18,10 @@ from tests.support.sessions import REPO, cli, run_args, run_session
 pytestmark = pytest.mark.slow
 
 SHORT = ("game.rows=2", "game.cols=4", "game.pre_completed=6")
-#: Shorter than the roles take to start beside two busy loops (importing numpy, scikit-learn,
-#: pygame and zenoh in eight processes at once): a bound on the start-up's length would fail.
-STARTUP_S = 3.0
+#: Shorter than the roles take to start beside two busy loops (eight processes importing numpy,
+#: scikit-learn, pygame and zenoh at once on two shared cores: 2.5 s at the fastest measured), so a
+#: bound on the start-up's length would fail; longer than a started role takes to get ready.
+STARTUP_S = 1.5
 
 
 def test_a_slow_start_up_is_waited_for(tmp_path: Path) -> None:
