@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 import msgspec
-from mcap.reader import make_reader
 
 from devices.backends import BackendError
 from runtime import keys
@@ -43,6 +42,7 @@ from runtime.recording import (
     RecordingError,
     StartSource,
     TrialRecording,
+    channel_topics,
 )
 from runtime.role import RoleContext
 from runtime.streams import Stream
@@ -65,17 +65,17 @@ class ReplayError(BackendError):
 
 
 def recorded_topics(path: Path | str) -> list[str]:
-    """Every channel topic of a recording."""
+    """Every channel topic of a recording (:func:`runtime.recording.channel_topics`), as replay's
+    errors: a file without a summary cannot be replayed."""
     try:
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
+        topics = channel_topics(path)
     except OSError as err:
         raise ReplayError(f"{path}: cannot read ({err.strerror})") from err
-    except Exception as err:  # the mcap reader raises many types on corrupt input
-        raise ReplayError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from err
-    if summary is None:
+    except RecordingError as err:
+        raise ReplayError(str(err)) from err
+    if topics is None:
         raise ReplayError(f"{path}: the recording has no summary (was it closed?)")
-    return sorted({channel.topic for channel in summary.channels.values()})
+    return sorted(set(topics))
 
 
 def topic_for(topics: Iterable[str], role_stream: Stream[Any]) -> str | None:
