@@ -106,6 +106,7 @@ def evaluate_main(
     gap_fill: str | None = None,
     seed: int = 0,
     n_jobs: int = -1,
+    nested: bool = False,
 ) -> int:
     """Evaluate on ``recordings`` and write ``out``/report.json and plots.
 
@@ -113,7 +114,8 @@ def evaluate_main(
     (a directory written by :func:`train_main`), whose report's only protocol is ``model``.
     ``sigma_mm``, ``gap_fill`` None: what the recordings' task rules suggest (:func:`resolve_sigma_mm`,
     :func:`resolve_gap_fill`); with ``model``, the model's own. ``n_jobs``: worker processes for
-    loading and for the folds (joblib's convention, -1: one per core).
+    loading and for the folds (joblib's convention, -1: one per core). ``nested``: also every
+    protocol with each model's σ and gap reading chosen inside each training fold (report ``nested``).
     """
     out = Path(out)
     try:
@@ -130,6 +132,7 @@ def evaluate_main(
             seed,
             out,
             n_jobs,
+            nested,
         )
         report["timing_s"]["total"] = round(time.perf_counter() - t0, 3)
     except (PredictorError, RecordingError, ValueError) as err:
@@ -160,6 +163,7 @@ def _run(
     seed: int,
     out: Path,
     n_jobs: int = -1,
+    nested: bool = False,
 ) -> dict[str, Any]:
     manifest: dict[str, Any] | None = None
     saved: dict[str, dict[str, Any]] = {}
@@ -186,8 +190,10 @@ def _run(
         report["protocols"] = {"model": block}
         report["model"] = {"path": str(model), "training": (manifest or {}).get("training")}
     else:
-        evaluation = evaluate(dataset, protocols, config, GAP_FILLS if compare_gaps else ())
+        evaluation = evaluate(dataset, protocols, config, GAP_FILLS if compare_gaps else (), nested=nested)
         report["protocols"] = evaluation.protocols
+        if evaluation.nested is not None:
+            report["nested"] = evaluation.nested
         examples = evaluation.examples
         if evaluation.gap_fill_comparison is not None:
             report["gap_fill_comparison"] = evaluation.gap_fill_comparison

@@ -56,6 +56,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         args.model,
         max_prior_s=args.max_prior_s,
         compare_gaps=args.compare_gaps,
+        nested=args.nested,
         **feature_options(args),
     )
 
@@ -92,6 +93,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         dest="compare_gaps",
         action="store_false",
         help="skip comparing the gap-filling choices",
+    )
+    evaluate.add_argument(
+        "--nested",
+        action="store_true",
+        help="also choose each model's sigma and gap reading inside each training fold (report 'nested')",
     )
     evaluate.set_defaults(func=cmd_evaluate)
 

@@ -102,11 +102,17 @@ def _episode(
     ctx: PickContext | PlaceContext,
     low_chance: bool,
 ) -> Episode | None:
-    """The episode from ``cursor`` to the action ``ev``; None (warned) when the chosen object is not
-    a candidate, or the action comes before the trial's first gaze sample."""
+    """The episode from ``cursor`` to the action ``ev``; None when the action comes before the
+    trial's first gaze sample, or (warned) when the action had no candidates at all. An action on an
+    object that is not a candidate is an episode all the same, with ``label`` -1: every model misses
+    it (dropping it would flatter every accuracy)."""
+    if not ctx.candidates:
+        path = trial.info.path
+        log.warning("%s: %s at %d ns without any candidate; episode skipped", path, action, ev.t_ns)
+        return None
     if ev.object_id not in ctx.candidates:
-        log.warning(
-            "%s: %s of %r at %d ns is not a %s candidate %s; episode skipped",
+        log.info(
+            "%s: %s of %r at %d ns is not a %s candidate %s; kept as a miss",
             trial.info.path,
             action,
             ev.object_id,
@@ -114,7 +120,6 @@ def _episode(
             action,
             ctx.candidates,
         )
-        return None
     start, end = _window(trial, cursor.start_ns, ev.t_ns)
     if end < 0:
         return None
@@ -125,7 +130,7 @@ def _episode(
         action_index=end,
         duration_ns=ev.t_ns - cursor.start_ns,
         candidates=ctx.candidates,
-        label=ctx.candidates.index(ev.object_id),
+        label=ctx.candidates.index(ev.object_id) if ev.object_id in ctx.candidates else -1,
         context=ctx,
         low_chance=low_chance,
         after_mismatch=cursor.after_mismatch,

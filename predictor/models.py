@@ -12,6 +12,9 @@ baselines are estimators too, so the evaluation treats all of them alike.
   since the object, and the same for the best matching cell before a pick.
 - ``nearest``: the candidate nearest to the gaze at the newest valid sample of the window.
 - ``dwell``: the candidate with the most accumulated attention (sum of its VAP) in the window.
+- ``nearest_valid``, ``dwell_valid``: the same, with the context the SVM gets: only candidates that
+  can be chosen (a stock piece with an open matching cell; an open cell of the held piece's type)
+  compete, unless none can; a valid candidate the gaze never reached still beats an invalid one.
 """
 
 from __future__ import annotations
@@ -31,12 +34,12 @@ from threadpoolctl import threadpool_limits
 
 from predictor.dataset import Action
 from predictor.errors import EvaluationError
-from predictor.features import PickProfile, PlaceProfile, split_pick, split_place
+from predictor.features import PICK_EXTRA, PLACE_EXTRA, PickProfile, PlaceProfile, split_pick, split_place
 from predictor.series import FloatArray, fill_hold, vap
 from predictor.summary import ProfileSummary
 
 LEARNED = ("svm", "boost")
-BASELINES = ("nearest", "dwell")
+BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
 MODELS = (*LEARNED, *BASELINES)
 
 
@@ -62,16 +65,41 @@ class FeatureParams:
         }
 
 
+#: A valid candidate that has no score of its own (no valid gaze sample in the window) still ranks
+#: above every invalid one: ``valid_only`` baselines score it this, and invalid candidates -inf.
+UNSEEN_VALID = -1e12
+
+
+def valid_candidates(X: FloatArray, action: str) -> NDArray[np.bool_]:
+    """Rows of candidates that can be chosen, from their context columns (:attr:`RowSet.valid`)."""
+    if action == "pick":
+        return np.asarray(X[:, -PICK_EXTRA] > 0)
+    ctx = X[:, -PLACE_EXTRA:]
+    return np.asarray((ctx[:, 0] > 0) & (ctx[:, 1] == 0))
+
+
+def restrict(score: FloatArray, valid: NDArray[np.bool_]) -> FloatArray:
+    """``score`` where ``valid`` (-inf there becoming :data:`UNSEEN_VALID`), -inf elsewhere."""
+    return np.where(valid, np.where(np.isfinite(score), score, UNSEEN_VALID), -np.inf)
+
+
 class _Baseline(ClassifierMixin, BaseEstimator):
-    """Shared parameters of the baselines; ``fit`` learns nothing but the classes."""
+    """Shared parameters of the baselines; ``fit`` learns nothing but the classes. ``valid_only``:
+    only candidates that can be chosen compete (:func:`valid_candidates`)."""
 
     def __init__(
-        self, action: str = "place", sigma_mm: float = 60.0, window_s: float = 4.0, rate_hz: float = 75.0
+        self,
+        action: str = "place",
+        sigma_mm: float = 60.0,
+        window_s: float = 4.0,
+        rate_hz: float = 75.0,
+        valid_only: bool = False,
     ) -> None:
         self.action = action
         self.sigma_mm = sigma_mm
         self.window_s = window_s
         self.rate_hz = rate_hz
+        self.valid_only = valid_only
 
     def fit(self, X: Any, y: Any) -> _Baseline:
         self.classes_ = np.unique(np.asarray(y))
@@ -82,6 +110,13 @@ class _Baseline(ClassifierMixin, BaseEstimator):
         w = round(self.window_s * self.rate_hz)
         return split_pick(X, w)[0] if self.action == "pick" else split_place(X, w)[0]
 
+    def decision_function(self, X: Any) -> FloatArray:
+        score = self.score_own(self.own(X))
+        return restrict(score, valid_candidates(np.asarray(X), self.action)) if self.valid_only else score
+
+    def score_own(self, own: FloatArray) -> FloatArray:
+        raise NotImplementedError
+
     def predict(self, X: Any) -> Any:
         return self.decision_function(X) > 0
 
@@ -89,16 +124,16 @@ class _Baseline(ClassifierMixin, BaseEstimator):
 class NearestGaze(_Baseline):
     """Score = minus the distance at the newest valid sample (-inf without any)."""
 
-    def decision_function(self, X: Any) -> FloatArray:
-        last = fill_hold(self.own(X))[:, -1]
+    def score_own(self, own: FloatArray) -> FloatArray:
+        last = fill_hold(own)[:, -1]
         return np.where(np.isnan(last), -np.inf, -last)
 
 
 class Dwell(_Baseline):
     """Score = accumulated attention, the sum of the VAP over the window (gaps count zero)."""
 
-    def decision_function(self, X: Any) -> FloatArray:
-        return vap(self.own(X), self.sigma_mm).sum(axis=1)
+    def score_own(self, own: FloatArray) -> FloatArray:
+        return vap(own, self.sigma_mm).sum(axis=1)
 
 
 def single_openmp() -> threadpool_limits:
@@ -129,10 +164,10 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
         )
         return Pipeline([("features", features), ("summary", summary), ("boost", gb)])
     base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
-    if name == "nearest":
-        return NearestGaze(action=action, **base)
-    if name == "dwell":
-        return Dwell(action=action, **base)
+    if name in ("nearest", "nearest_valid"):
+        return NearestGaze(action=action, valid_only=name == "nearest_valid", **base)
+    if name in ("dwell", "dwell_valid"):
+        return Dwell(action=action, valid_only=name == "dwell_valid", **base)
     raise EvaluationError(f"unknown model {name!r}, expected one of {list(MODELS)}")
 
 

@@ -49,6 +49,16 @@ class RowSet:
             return self.extra[:, 0] > 0
         return (self.extra[:, 0] > 0) & (self.extra[:, 1] == 0)
 
+    def scored(self, n_shifts: int) -> NDArray[np.bool_]:
+        """(shifts, episodes): which windows are scored. A place window that ends before its pick
+        is not: its context (the held piece's type) is not known yet, so a live predictor could not
+        score it. Every pick window is (its context holds from the trial start)."""
+        shifts = np.arange(n_shifts)[:, None]
+        if self.action == "pick":
+            return np.ones((n_shifts, len(self.episodes)), dtype=bool)
+        since_pick = np.array([e.action_index - e.start_index for e in self.episodes], dtype=np.int64)
+        return shifts <= since_pick[None, :]
+
     def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
         """Row indices of the given episodes (sorted, so episodes stay contiguous)."""
         return np.flatnonzero(np.isin(self.episode, episodes))

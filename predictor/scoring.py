@@ -16,12 +16,14 @@ from predictor.rows import RowSet
 from predictor.series import FloatArray
 from predictor.sweep import BaselineSweep, ProfileSweep
 
-TIE_JITTER = 1e-9
-
 
 @dataclass(frozen=True)
 class EpisodeGrid:
-    """The rows of a set of episodes as a padded (episodes, max candidates) index matrix."""
+    """The rows of a set of episodes as a padded (episodes, max candidates) index matrix.
+
+    ``label_pos`` is the chosen candidate's position in its episode, -1 for an episode whose chosen
+    object is not among its candidates (:attr:`predictor.dataset.Episode.label` -1): it counts as
+    a miss for every model."""
 
     index: NDArray[np.int64]
     label_pos: NDArray[np.int64]
@@ -36,19 +38,28 @@ class EpisodeGrid:
         offs = np.arange(width)
         index = np.where(offs[None, :] < counts[:, None], starts[:, None] + offs[None, :], -1)
         label_pos = np.array(
-            [int(np.flatnonzero(y[s : s + c])[0]) for s, c in zip(starts, counts, strict=True)]
+            [_chosen(y[s : s + c]) for s, c in zip(starts, counts, strict=True)], dtype=np.int64
         )
         rng = np.random.default_rng(seed)
-        return cls(index, label_pos, rng.random(index.shape) * TIE_JITTER)
+        return cls(index, label_pos, rng.random(index.shape))
 
     def predict(self, row_scores: FloatArray) -> NDArray[np.int64]:
-        """The best-scoring candidate of each episode; exact ties are broken at random (seeded)."""
-        s = np.where(np.isfinite(row_scores), row_scores, -1e30)
+        """The best-scoring candidate of each episode. Exact ties are broken at random (seeded),
+        whatever their value: candidates without a score (-inf, NaN: no valid gaze sample) tie
+        with each other, below every finite score."""
+        s = np.where(np.isnan(row_scores), -np.inf, row_scores)
         padded = np.where(self.index >= 0, s[np.maximum(self.index, 0)], -np.inf)
-        return np.argmax(padded + self.jitter, axis=1)
+        best = padded.max(axis=1, keepdims=True)
+        tied = (padded == best) & (self.index >= 0)
+        return np.argmax(np.where(tied, self.jitter, -1.0), axis=1)
 
     def correct(self, row_scores: FloatArray) -> NDArray[np.bool_]:
         return self.predict(row_scores) == self.label_pos
+
+
+def _chosen(y: NDArray[np.int64]) -> int:
+    hit = np.flatnonzero(y)
+    return int(hit[0]) if len(hit) else -1
 
 
 def row_scores(model: Any, X: FloatArray, fast: FastPipeline | None = None) -> FloatArray:

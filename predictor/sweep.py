@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from predictor.features import PickProfile, PlaceProfile, best_partner
-from predictor.models import Dwell, NearestGaze
+from predictor.models import Dwell, NearestGaze, restrict
 from predictor.rows import RowSet
 from predictor.series import GAP_FILLERS, FloatArray, fill_hold, vap
 
@@ -82,20 +82,25 @@ class BaselineSweep:
     values: NDArray[np.float32]
     last_valid: NDArray[np.int32] | None
     window: int
+    #: The candidates that compete, for a ``valid_only`` baseline (None: all).
+    valid: NDArray[np.bool_] | None = None
 
     @classmethod
     def of(cls, rows: RowSet, test_rows: NDArray[np.int64], model: Any) -> BaselineSweep | None:
         if not isinstance(model, NearestGaze | Dwell) or round(model.window_s * model.rate_hz) != rows.window:
             return None
         own = rows.segments[test_rows, 0]
+        valid = rows.valid[test_rows] if model.valid_only else None
         if isinstance(model, Dwell):
-            return cls(vap(own.astype(np.float32), model.sigma_mm), None, rows.window)
+            return cls(vap(own.astype(np.float32), model.sigma_mm), None, rows.window, valid)
         pos = np.where(np.isnan(own), -1, np.arange(own.shape[1], dtype=np.int32)).astype(np.int32)
-        return cls(fill_hold(own), np.maximum.accumulate(pos, axis=1), rows.window)
+        return cls(fill_hold(own), np.maximum.accumulate(pos, axis=1), rows.window, valid)
 
     def at(self, shift: int) -> FloatArray:
         end = self.values.shape[1] - shift
         if self.last_valid is None:
-            return np.asarray(self.values[:, end - self.window : end].sum(axis=1), dtype=np.float64)
-        seen = self.last_valid[:, end - 1] >= end - self.window
-        return np.where(seen, -self.values[:, end - 1].astype(np.float64), -np.inf)
+            score = np.asarray(self.values[:, end - self.window : end].sum(axis=1), dtype=np.float64)
+        else:
+            seen = self.last_valid[:, end - 1] >= end - self.window
+            score = np.where(seen, -self.values[:, end - 1].astype(np.float64), -np.inf)
+        return score if self.valid is None else restrict(score, self.valid)

@@ -40,6 +40,9 @@ class EvalConfig:
     n_jobs: int = -1
     #: The folds go to worker processes only when a cross-validation has this many candidate rows.
     parallel_min_rows: int = PARALLEL_MIN_ROWS
+    #: Non-empty: each model's feature parameters are chosen from these inside each training fold
+    #: (:mod:`predictor.evaluate.select`); empty: every model uses ``features``.
+    feature_grid: tuple[FeatureParams, ...] = ()
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.models if m not in MODELS]
@@ -67,6 +70,8 @@ class SweepResult:
     examples: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     #: The restricted SVM against the full one at ``RESTRICTION_CHECK_S`` (None: not restricted).
     restriction: Restriction | None = None
+    #: With a ``feature_grid``: per fold, what each model's inner cross-validation chose.
+    selections: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass

@@ -15,6 +15,7 @@ from threadpoolctl import threadpool_limits
 
 from predictor.dataset import Dataset
 from predictor.evaluate.config import RESTRICTION_CHECK_S, EvalConfig, Restriction, SweepResult
+from predictor.evaluate.select import INNER_FOLDS, Selection, select_features
 from predictor.evaluate.sweep import fit_models, score_sweep
 from predictor.protocols import Split, splits
 from predictor.rows import RowSet
@@ -33,6 +34,15 @@ class _FoldOutcome:
     restriction: Restriction | None
     fit_s: float
     score_s: float
+    selection: Selection | None = None
+
+
+@dataclass(frozen=True)
+class Inner:
+    """What an inner cross-validation needs: the protocol and each episode's participant."""
+
+    protocol: str
+    participants: NDArray[np.str_]
 
 
 def _fold(
@@ -40,14 +50,22 @@ def _fold(
     train_eps: NDArray[np.int64],
     test_eps: NDArray[np.int64],
     config: EvalConfig,
+    inner: Inner,
     one_thread: bool,
 ) -> _FoldOutcome:
-    """Fit at t_prior = 0 on the training episodes, sweep the test ones. ``one_thread``: in a worker
-    process, BLAS too gets one thread (the workers already use every core)."""
+    """Fit at t_prior = 0 on the training episodes (their feature parameters chosen by an inner
+    cross-validation when ``config.feature_grid`` is set), sweep the test ones. ``one_thread``: in
+    a worker process, BLAS too gets one thread (the workers already use every core)."""
     with threadpool_limits(limits=1) if one_thread else threadpool_limits(limits=None):
         train_rows, test_rows = rows.rows_of(train_eps), rows.rows_of(test_eps)
         t0 = time.perf_counter()
-        models = fit_models(rows, train_rows, config, rows.action)
+        selection = None
+        if config.feature_grid:
+            grid = config.feature_grid
+            selection = select_features(
+                rows, train_eps, inner.participants, inner.protocol, config.models, grid, config.seed
+            )
+        models = fit_models(rows, train_rows, config, rows.action, selection.params if selection else None)
         t1 = time.perf_counter()
         n_shifts = config.max_shift + 1
         restriction = None
@@ -57,7 +75,7 @@ def _fold(
         examples: dict[int, NDArray[np.float64]] = {}
         correct, obj = score_sweep(rows, test_rows, models, n_shifts, config.seed, examples, restriction)
     return _FoldOutcome(
-        test_eps, test_rows, correct, obj, examples, restriction, t1 - t0, time.perf_counter() - t1
+        test_eps, test_rows, correct, obj, examples, restriction, t1 - t0, time.perf_counter() - t1, selection
     )
 
 
@@ -68,18 +86,24 @@ class CrossValidation:
     rows: RowSet
     config: EvalConfig
     folds: tuple[Split, ...]
+    inner: Inner
 
 
 def plan(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> CrossValidation:
     participants = [dataset.participant(e) for e in rows.episodes]
-    return CrossValidation(rows, config, tuple(splits(protocol, participants, config.n_folds, config.seed)))
+    folds = tuple(splits(protocol, participants, config.n_folds, config.seed))
+    return CrossValidation(rows, config, folds, Inner(protocol, np.asarray(participants)))
 
 
 def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
     """Every fold of every cross-validation in one pool of worker processes, costliest first, so a
     worker never idles at the end of one cross-validation while the other finishes its last fold
     (five folds on two cores would leave one core idle for a fifth of the time)."""
-    jobs = [(k, (cv.rows, train, test, cv.config)) for k, cv in enumerate(cvs) for train, test in cv.folds]
+    jobs = [
+        (k, (cv.rows, train, test, cv.config, cv.inner))
+        for k, cv in enumerate(cvs)
+        for train, test in cv.folds
+    ]
     order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][1]))
     done = dict(zip(order, _run_folds([jobs[j][1] for j in order]), strict=True))
     per_cv: list[list[_FoldOutcome]] = [[] for _ in cvs]
@@ -88,15 +112,16 @@ def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
     return [_merge(cv.rows, cv.config, outs) for cv, outs in zip(cvs, per_cv, strict=True)]
 
 
-_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig]
+_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig, Inner]
 
 
 def _cost(job: _Job) -> float:
     """A fold's work, roughly: feature values scored over the sweep, plus those fitted on."""
-    rows, train_eps, test_eps, config = job
+    rows, train_eps, test_eps, config, _ = job
     width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
     n_train, n_test = (int(np.isin(rows.episode, e).sum()) for e in (train_eps, test_eps))
-    return float(width * len(config.models) * (n_test * (config.max_shift + 1) + n_train))
+    fits = 1 + len(config.feature_grid) * INNER_FOLDS
+    return float(width * len(config.models) * (n_test * (config.max_shift + 1) + n_train * fits))
 
 
 def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
@@ -126,6 +151,8 @@ def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> Sw
         result.examples.update(fold.examples)
         result.fit_s += fold.fit_s
         result.score_s += fold.score_s
+        if fold.selection is not None:
+            result.selections.append(fold.selection.report())
         if fold.restriction is not None:
             if result.restriction is None:
                 result.restriction = Restriction.empty(fold.restriction.shifts)

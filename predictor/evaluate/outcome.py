@@ -6,9 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from predictor.breakdown import per_setup
+from predictor.breakdown import accuracy_curves, per_setup
 from predictor.dataset import Dataset
 from predictor.evaluate.config import SweepResult
+from predictor.evaluate.select import GAP_GRID, INNER_FOLDS, SIGMA_GRID_MM
 from predictor.rows import RowSet
 
 
@@ -22,9 +23,13 @@ def action_report(
     low = np.array([e.low_chance for e in eps], dtype=bool)
     chance = np.array([e.chance for e in eps])
     positive = float(rows.y.mean())
+    scored = rows.scored(n_shifts)
     report: dict[str, Any] = {
         "t_prior_s": [round(s / rate_hz, 6) for s in range(n_shifts)],
-        "accuracy": {n: c.mean(axis=1).round(6).tolist() for n, c in result.correct.items()},
+        "accuracy": accuracy_curves(result.correct, scored),
+        "n_scored": scored.sum(axis=1).tolist(),
+        "n_not_yet_known": (~scored).sum(axis=1).tolist(),
+        "n_target_not_candidate": int(sum(e.label < 0 for e in eps)),
         "chance": float(chance.mean()),
         "chance_uniform": float(np.mean([e.uniform_chance for e in eps])),
         "n_episodes": len(eps),
@@ -34,10 +39,8 @@ def action_report(
         "low_chance": {
             "n_episodes": int(low.sum()),
             "chance": float(chance[low].mean()) if low.any() else None,
-            "accuracy": {
-                n: (c[:, low].mean(axis=1).round(6).tolist() if low.any() else [])
-                for n, c in result.correct.items()
-            },
+            "accuracy": accuracy_curves(result.correct, scored, low),
+            "n_scored": (scored & low[None, :]).sum(axis=1).tolist(),
         },
         "after_mismatch_episodes": int(sum(e.after_mismatch for e in eps)),
         "duration_s": {
@@ -49,6 +52,13 @@ def action_report(
             result.restriction.report(rate_hz) if result.restriction is not None else {"enabled": False}
         ),
     }
+    if result.selections:
+        report["feature_selection"] = {
+            "sigma_grid_mm": list(SIGMA_GRID_MM),
+            "gap_grid": list(GAP_GRID),
+            "inner_folds": INNER_FOLDS,
+            "per_fold": result.selections,
+        }
     setups = per_setup(dataset, rows, result.correct) if dataset is not None else None
     if setups is not None:
         report["per_setup"] = setups

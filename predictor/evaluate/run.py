@@ -15,6 +15,7 @@ from predictor.dataset import ACTIONS, Action, Dataset
 from predictor.evaluate.config import EvalConfig, SweepResult
 from predictor.evaluate.folds import CrossValidation, plan, run_all
 from predictor.evaluate.outcome import action_report
+from predictor.evaluate.select import feature_grid
 from predictor.evaluate.sweep import score_sweep
 from predictor.models import (
     LEARNED,
@@ -28,11 +29,14 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class Evaluation:
     """The report's ``protocols`` block, example prediction profiles per action (from the first
-    protocol), and the gap-filling comparison (``None`` when no fills were asked for)."""
+    protocol), the gap-filling comparison (``None`` when no fills were asked for) and the
+    ``nested`` block (``None`` unless asked for): every protocol again, with each model's feature
+    parameters chosen inside each training fold (:mod:`predictor.evaluate.select`)."""
 
     protocols: dict[str, Any]
     examples: dict[str, dict[int, NDArray[np.float64]]]
     gap_fill_comparison: dict[str, Any] | None
+    nested: dict[str, Any] | None = None
 
 
 def evaluate(
@@ -41,6 +45,7 @@ def evaluate(
     config: EvalConfig,
     gap_fills: tuple[str, ...] = (),
     gap_models: tuple[str, ...] = ("svm", "dwell"),
+    nested: bool = False,
 ) -> Evaluation:
     """Every protocol's cross-validation of both actions and, for each of ``gap_fills``, the accuracy
     at t_prior = 0 (``kfold5``) of ``gap_models`` with tracking gaps filled that way, all folds in one
@@ -48,13 +53,17 @@ def evaluate(
     (the same folds, models and seed, so the same numbers)."""
     w = config.features.window
     cvs: list[CrossValidation] = []
-    keys: list[tuple[bool, str, Action]] = []  # (a gap-fill comparison?, protocol or fill, action)
+    keys: list[tuple[str, str, Action]] = []  # (what: sweep, gaps or nested; protocol or fill; action)
+    nested_config = replace(config, feature_grid=feature_grid(config.features))
     for action in ACTIONS:
         rows = build_rows(dataset, action, w, config.max_shift)
         for protocol in protocols:
             log.info("%s %s: %d episodes, %d rows", protocol, action, len(rows.episodes), len(rows.y))
             cvs.append(plan(dataset, rows, protocol, config))
-            keys.append((False, protocol, action))
+            keys.append(("sweep", protocol, action))
+            if nested:
+                cvs.append(plan(dataset, rows, protocol, nested_config))
+                keys.append(("nested", protocol, action))
     chosen = tuple(m for m in gap_models if m in config.models)
     reused = config.features.gap_fill if "kfold5" in protocols else None
     for fill in gap_fills:
@@ -64,14 +73,19 @@ def evaluate(
         cfg = replace(config, features=params, max_prior_s=0.0, models=chosen, restrict_svm=False)
         for action in ACTIONS:
             cvs.append(plan(dataset, build_rows(dataset, action, w, 0), "kfold5", cfg))
-            keys.append((True, fill, action))
+            keys.append(("gaps", fill, action))
     out: dict[str, Any] = {}
+    nested_out: dict[str, Any] = {}
     examples: dict[str, dict[int, NDArray[np.float64]]] = {}
     gaps: dict[str, Any] = {}
-    for (is_gap, name, action), cv, result in zip(keys, cvs, run_all(cvs), strict=True):
+    for (what, name, action), cv, result in zip(keys, cvs, run_all(cvs), strict=True):
         rows = cv.rows
-        if is_gap:
+        if what == "gaps":
             gaps.setdefault(name, {})[action] = _at_zero(rows, result, chosen)
+            continue
+        if what == "nested":
+            block = action_report(rows, result, config.features.rate_hz, dataset)
+            nested_out.setdefault(name, {})[action] = block
             continue
         protocol = name
         out.setdefault(protocol, {})[action] = action_report(rows, result, config.features.rate_hz, dataset)
@@ -79,7 +93,7 @@ def evaluate(
         if protocol == "kfold5" and reused in gap_fills:
             gaps.setdefault(reused, {})[action] = _at_zero(rows, result, chosen)
     comparison = {fill: gaps[fill] for fill in gap_fills} if gap_fills else None
-    return Evaluation(out, examples, comparison)
+    return Evaluation(out, examples, comparison, nested_out if nested else None)
 
 
 def _at_zero(rows: RowSet, result: SweepResult, models: tuple[str, ...]) -> dict[str, Any]:

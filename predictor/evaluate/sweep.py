@@ -9,22 +9,25 @@ from numpy.typing import NDArray
 
 from predictor.dataset import Action
 from predictor.evaluate.config import BATCH_FLOATS, N_EXAMPLES, EvalConfig, Restriction
-from predictor.models import (
-    fit_model,
-    single_openmp,
-)
+from predictor.models import FeatureParams, fit_model, single_openmp
 from predictor.rows import RowSet
 from predictor.scoring import EpisodeGrid, SweepScorer
 
 
 def fit_models(
-    rows: RowSet, train_rows: NDArray[np.int64], config: EvalConfig, action: Action
+    rows: RowSet,
+    train_rows: NDArray[np.int64],
+    config: EvalConfig,
+    action: Action,
+    params: dict[str, FeatureParams] | None = None,
 ) -> dict[str, Any]:
-    """Every configured model fitted on the t_prior = 0 windows of ``train_rows``."""
+    """Every configured model fitted on the t_prior = 0 windows of ``train_rows``, with its
+    ``params`` (default: ``config.features`` for all)."""
     X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
+    chosen = params or {}
     with single_openmp():
         return {
-            name: fit_model(name, action, config.features, X, y, groups, config.seed)
+            name: fit_model(name, action, chosen.get(name, config.features), X, y, groups, config.seed)
             for name in config.models
         }
 

@@ -12,7 +12,9 @@ import pytest
 from predictor.candidates import PickContext, PlaceContext
 from predictor.episodes import load_dataset
 from predictor.errors import DatasetError
+from predictor.evaluate import SweepResult, action_report
 from predictor.rows import build_rows
+from predictor.scoring import EpisodeGrid
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, SessionKeys
 from runtime.messages import GameEvent, GameObject, GameState, HeldPiece, ScreenGaze
 from runtime.recording import RecordingWriter
@@ -68,11 +70,12 @@ def write_handmade(
     practice: bool = False,
     gaze_from_ms: float = 0.0,
     extra: Sequence[tuple[str, object]] = (),
+    relabel: dict[int, str] | None = None,
 ) -> None:
     """Gaze at stock/2 then pick it (1 s); look at cell/4 and place (2 s); pick stock/0, mismatch on
     cell/2, re-pick stock/0 and place on cell/0. A tracking gap at 0.5 s. ``gaze_from_ms``: the eye
     tracker's first sample (the game's events and states start at 0 all the same). ``extra``:
-    ``(key, message)`` written as well, at the end."""
+    ``(key, message)`` written as well, at the end. ``relabel``: event time (ms) -> another object id."""
     keys = SessionKeys("s1")
     events = [
         (0, "trial_start", None, None),
@@ -83,6 +86,7 @@ def write_handmade(
         (6000, "pick", "stock/0", 0),
         (7000, "place", "cell/0", 0),
     ]
+    events = [(t, k, (relabel or {}).get(t, oid), bt) for t, k, oid, bt in events]
     looks = [
         (0, STOCK[2]),
         (1000, _cell_xy(4)),
@@ -186,6 +190,37 @@ def test_actions_before_the_first_gaze_sample_are_no_episodes(tmp_path: Path) ->
     assert [p.candidates[p.label] for p in picks] == ["stock/0", "stock/0"]
     assert [p.candidates[p.label] for p in places] == ["cell/0"]
     assert all(e.action_index >= 0 for e in ds.episodes)
+
+
+def test_an_action_on_a_non_candidate_is_an_episode_every_model_misses(tmp_path: Path) -> None:
+    """It used to be dropped, which left it out of every accuracy (GAIPAT: 4 grasps, 3 releases)."""
+    write_handmade(tmp_path / "a.mcap", relabel={1000: "stock/9"})
+    ds = load_dataset([tmp_path])
+    picks = ds.of("pick")
+    assert len(picks) == 3 and picks[0].label == -1 and "stock/9" not in picks[0].candidates
+    rows = build_rows(ds, "pick", 75, 10)
+    assert rows.y[rows.episode == 0].sum() == 0
+    perfect = rows.y.astype(float)  # a model that scores the true target highest
+    assert EpisodeGrid.of(rows.episode, rows.y).correct(perfect).tolist() == [False, True, True]
+
+
+def test_place_windows_before_the_pick_are_not_scored(tmp_path: Path) -> None:
+    """The place's context (the held piece's type) is not known before the pick: a window ending
+    before it is not scored, and the report says how many were left out at each t_prior."""
+    write_handmade(tmp_path / "a.mcap")
+    ds = load_dataset([tmp_path])
+    rows = build_rows(ds, "place", 75, 200)
+    since_pick = [e.action_index - e.start_index for e in rows.episodes]
+    assert since_pick == [150, 75]  # picks 2 s and 1 s before their places, at 75 Hz
+    scored = rows.scored(201)
+    assert scored[:76].all() and scored[76:151].tolist() == [[True, False]] * 75 and not scored[151:].any()
+    assert build_rows(ds, "pick", 75, 200).scored(201).all()
+    n = len(rows.episodes)
+    correct = {"dwell": np.ones((201, n), dtype=bool)}
+    block = action_report(rows, SweepResult(correct, np.zeros(len(rows.y), dtype=bool)), 75.0)
+    assert block["n_not_yet_known"][0] == 0 and block["n_not_yet_known"][100] == 1
+    assert block["n_scored"][200] == 0 and block["accuracy"]["dwell"][200] is None
+    assert block["accuracy"]["dwell"][100] == 1.0
 
 
 def test_rows_reach_before_the_trial_as_gaps(tmp_path: Path) -> None:

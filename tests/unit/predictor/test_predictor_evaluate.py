@@ -20,7 +20,7 @@ from predictor.models import FeatureParams
 from predictor.protocols import splits
 from predictor.workers import worker_count
 
-MODELS = {"svm", "nearest", "dwell", "boost"}
+MODELS = {"svm", "nearest", "dwell", "nearest_valid", "dwell_valid", "boost"}
 
 
 def _check_block(block: dict, n_shifts: int) -> None:  # type: ignore[type-arg]

@@ -63,6 +63,17 @@ def test_episode_argmax_breaks_ties_without_bias() -> None:
     tied = grid.correct(np.zeros(1600)).mean()
     assert 0.15 < tied < 0.35  # a tie is a random choice, not always the first candidate
     assert grid.correct(np.where(y == 1, -np.inf, 0.0)).mean() < 0.01
+    # no candidate has a score (nearest without a valid sample): still a random choice, not the first
+    assert 0.15 < grid.correct(np.full(1600, -np.inf)).mean() < 0.35
+    assert 0.15 < grid.correct(np.full(1600, np.nan)).mean() < 0.35
+
+
+def test_an_episode_whose_target_is_no_candidate_is_always_missed() -> None:
+    episode = np.repeat(np.arange(3), 2)
+    y = np.array([1, 0, 0, 0, 0, 1])
+    grid = EpisodeGrid.of(episode, y)
+    assert grid.label_pos.tolist() == [0, -1, 1]
+    assert grid.correct(np.array([1.0, 0.0, 1.0, 0.0, 0.0, 1.0])).tolist() == [True, False, True]
 
 
 @pytest.mark.parametrize("action", ["pick", "place"])

@@ -44,7 +44,7 @@ def test_interpolation_takes_the_transformer_path(rows: dict[str, RowSet]) -> No
 
 
 @pytest.mark.parametrize("action", ["pick", "place"])
-@pytest.mark.parametrize("name", ["nearest", "dwell"])
+@pytest.mark.parametrize("name", ["nearest", "dwell", "nearest_valid", "dwell_valid"])
 def test_baseline_sweep_is_the_baseline(rows: dict[str, RowSet], action: str, name: str) -> None:
     r = rows[action]
     model = make_model(name, action, FeatureParams()).fit(r.X(0), r.y)  # type: ignore[arg-type]
