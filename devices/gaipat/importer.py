@@ -17,7 +17,7 @@ from devices.gaipat.world import Figure
 log = logging.getLogger(__name__)
 
 SUMMARY_FILE = "import-summary.txt"
-#: Skipped items logged one by one; the rest are in the summary file.
+#: Skipped (and repaired) items logged one by one; the rest are in the summary file.
 LOGGED_FAULTS = 100
 EXIT_OK = 0
 EXIT_NOTHING_IMPORTED = 1
@@ -49,11 +49,11 @@ def import_gaipat(dataset: Path, out: Path, participants: list[str] | None = Non
     start = time.monotonic()
     report = ImportReport(Path(dataset), Path(out))
     setup = load_setup(Path(dataset))
-    figures, report.skipped = discover(setup, participants)
-    report.skipped = setup.faults + report.skipped
+    figures, layout_faults = discover(setup, participants)
+    report.add(setup.faults + layout_faults)
     for fig in figures:
         imported, faults = import_figure(fig, setup, Path(out))
-        report.skipped += faults
+        report.add(faults)
         if imported is not None:
             report.imported.append(imported)
             log.debug("wrote %s", imported.path)
@@ -77,9 +77,10 @@ def import_gaipat_main(dataset: Path, out: Path, participants: list[str] | None)
     (Path(out) / SUMMARY_FILE).write_text("\n".join(lines) + "\n")
     head, *_ = lines
     log.info("%s", head)
-    for fault in report.skipped[:LOGGED_FAULTS]:
-        log.warning("skipped %s", fault)
-    if len(report.skipped) > LOGGED_FAULTS:
-        log.warning("... %d more skipped items", len(report.skipped) - LOGGED_FAULTS)
+    for kind, faults in (("skipped", report.skipped), ("repaired", report.repaired)):
+        for fault in faults[:LOGGED_FAULTS]:
+            log.warning("%s %s", kind, fault)
+        if len(faults) > LOGGED_FAULTS:
+            log.warning("... %d more %s items", len(faults) - LOGGED_FAULTS, kind)
     log.info("full summary in %s", Path(out) / SUMMARY_FILE)
     return EXIT_OK if report.imported else EXIT_NOTHING_IMPORTED

@@ -88,7 +88,8 @@ def _events(
     rows = list(data.events.rows)
     faults = []
     if not any(ev.kind == "start" for _, ev in rows):
-        faults.append(Fault(path, 0, "no start event: trial_start written at the first sample"))
+        reason = "no start event: trial_start written at the first sample"
+        faults.append(Fault(path, 0, reason, kind="repaired"))
         rows.insert(0, (0, TableEvent(epoch_ms, "start", None)))
     if not any(ev.kind == "end" for _, ev in rows):
         faults.append(Fault(path, 0, "no end event: no trial_complete"))

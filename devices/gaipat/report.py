@@ -1,4 +1,5 @@
-"""What an import did: the recordings written and everything skipped, with file and line."""
+"""What an import did: the recordings written, everything skipped and everything repaired, with file
+and line."""
 
 from __future__ import annotations
 
@@ -15,7 +16,13 @@ class ImportReport:
     out: Path
     imported: list[ImportedFigure] = field(default_factory=list)
     skipped: list[Fault] = field(default_factory=list)
+    repaired: list[Fault] = field(default_factory=list)
     seconds: float = 0.0
+
+    def add(self, faults: list[Fault]) -> None:
+        """File each fault under ``skipped`` or ``repaired``, by its kind."""
+        self.skipped += [f for f in faults if f.kind == "skipped"]
+        self.repaired += [f for f in faults if f.kind == "repaired"]
 
     @property
     def participants(self) -> list[str]:
@@ -36,10 +43,13 @@ class ImportReport:
         head = (
             f"GAIPAT {self.dataset} -> {self.out}: {len(self.imported)} recordings of"
             f" {len(self.participants)} participants in {self.seconds:.1f} s;"
-            f" {no_gaze} gaze samples without gaze kept as valid=false; {len(self.skipped)} skipped"
+            f" {no_gaze} gaze samples without gaze kept as valid=false; {len(self.skipped)} skipped,"
+            f" {len(self.repaired)} repaired"
         )
         out = [head, "imported:"]
         out += [self._figure_line(f) for f in self.imported]
         out.append(f"skipped ({len(self.skipped)}):")
         out += [f"  {fault}" for fault in self.skipped]
+        out.append(f"repaired ({len(self.repaired)}):")
+        out += [f"  {fault}" for fault in self.repaired]
         return out

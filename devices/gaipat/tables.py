@@ -13,20 +13,27 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Generic, TypeVar
+from typing import Generic, Literal, TypeAlias, TypeVar
 
 from devices.gaipat.errors import RowError
 
 T = TypeVar("T")
 
+FaultKind: TypeAlias = Literal["skipped", "repaired"]
+
 
 @dataclass(frozen=True)
 class Fault:
-    """Something that was skipped: a file (``line`` 0), a row, a figure or a participant."""
+    """Something skipped (a file, ``line`` 0, a row, a figure or a participant), or repaired.
+
+    ``kind`` ``"repaired"``: the data were kept and something was written in place of what the file
+    says (a ``start`` the data contradict); ``reason`` then says what was done.
+    """
 
     path: Path
     line: int
     reason: str
+    kind: FaultKind = "skipped"
 
     def __str__(self) -> str:
         return f"{self.path}:{self.line}: {self.reason}" if self.line else f"{self.path}: {self.reason}"

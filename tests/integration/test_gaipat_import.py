@@ -25,6 +25,9 @@ from tests.support.testdata import GAIPAT_DIR, requires_gaipat
 
 DATA = GAIPAT_DIR
 REMOTE, HEAD_MOUNTED = "6581999", "21053630"
+#: Its ``house`` logs block 10's grasp and release with block 11's timestamps (events.csv rows 3-6,
+#: states.csv the same): out of time order.
+REPEATED_TIMES = "48302448"
 GAZE_ROWS = 400
 
 pytestmark = requires_gaipat
@@ -161,6 +164,43 @@ def test_the_whole_shared_subset_imports_within_a_minute(tmp_path: Path) -> None
     )
     picks = sum(f.events.get("pick", 0) for f in report.imported)
     assert picks + skipped_grasps == sum(grasps(d / "table" / "events.csv") for d in figure_dirs)
+
+
+def fewest_out_of_order(times: list[int]) -> int:
+    """The fewest rows to drop to put ``times`` in order, by the plain O(n²) recurrence (longest
+    non-decreasing subsequence ending at each row): a check apart from the importer's own."""
+    if times == sorted(times):
+        return 0
+    longest: list[int] = []
+    for i, t in enumerate(times):
+        longest.append(1 + max((longest[j] for j in range(i) if times[j] <= t), default=0))
+    return len(times) - max(longest)
+
+
+def test_a_real_figure_with_rows_out_of_order_loses_no_more_rows_than_it_must(tmp_path: Path) -> None:
+    root = tmp_path / "gaipat"
+    shutil.copytree(DATA / "setup", root / "setup")
+    house = root / "participants" / REPEATED_TIMES / "house"
+    shutil.copytree(DATA / "participants" / REPEATED_TIMES / "house", house)
+
+    report = import_gaipat(root, tmp_path / "out", [REPEATED_TIMES])
+
+    (figure,) = report.imported
+    assert report.repaired == []  # its start is before every event and sample
+    for name in ("table/events.csv", "table/states.csv", "table/gazepoints.csv", "screen/gazepoints.csv"):
+        with (house / name).open() as f:
+            times = [int(row[0]) for row in list(csv.reader(f))[1:]]
+        dropped = [
+            f.line for f in report.skipped if f.path == house / name and "out of time order" in f.reason
+        ]
+        assert len(dropped) == fewest_out_of_order(times), name
+    events = house / "table" / "events.csv"
+    rows = {f.line: f.reason for f in report.skipped if f.path == events}
+    assert rows.keys() == {5, 6}  # the grasp of block 10 out of order, so its release is of a block not held
+    assert "1704723482124 (line 4) and 1704723482124 (line 6)" in rows[5]
+    assert [f.line for f in report.skipped if f.path == house / "table" / "states.csv"] == [5]
+    assert figure.events["pick"] == grasps(events) - 1
+    assert figure.events["place"] + figure.events.get("mismatch", 0) == grasps(events) - 1
 
 
 def _line(path: Path, line: int) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import random
 from pathlib import Path
 
 import pytest
@@ -12,8 +14,8 @@ from devices.gaipat.frame import table_frame
 from devices.gaipat.game import EventConverter, StateConverter, StateLookup
 from devices.gaipat.importer import import_gaipat, import_gaipat_main
 from devices.gaipat.layout import discover, load_setup
+from devices.gaipat.order import drop_time_outliers, longest_in_order
 from devices.gaipat.records import GazeSample, TableEvent, TableEventKind, TableState
-from devices.gaipat.source import drop_backwards
 from devices.gaipat.tables import read_table
 from devices.gaipat.world import PLACE_TOLERANCE_MM, Figure, block_type
 from runtime.recording import read_messages, read_metadata
@@ -159,11 +161,158 @@ def test_states_with_nan_corners_are_malformed(tmp_path: Path) -> None:
     assert table.faults[0].line == 3 and "NaN" in table.faults[0].reason
 
 
-def test_rows_going_back_in_time_are_dropped_and_reported(tmp_path: Path) -> None:
+# --- rows out of time order ------------------------------------------------------------------
+
+
+def gaze_csv(times: list[int]) -> str:
+    return "timestamp,x,y\n" + "".join(f"{t},0.5,0.5\n" for t in times)
+
+
+def read_gaze(path: Path) -> list[int]:
+    table = drop_time_outliers(read_table(path, ["timestamp", "x", "y"], GazeSample.from_row))
+    return [g.t_ms for g in table.records]
+
+
+def test_a_row_stamped_before_the_row_above_is_dropped_alone_and_named_with_its_neighbours(
+    tmp_path: Path,
+) -> None:
     path = write(tmp_path / "g.csv", "timestamp,x,y\n10,0,0\n20,0,0\n15,0,0\n20,0,0\n")
-    table = drop_backwards(read_table(path, ["timestamp", "x", "y"], GazeSample.from_row))
+    table = drop_time_outliers(read_table(path, ["timestamp", "x", "y"], GazeSample.from_row))
     assert [g.t_ms for g in table.records] == [10, 20, 20]
-    assert [f.line for f in table.faults] == [4]
+    assert [(f.path, f.line, f.kind) for f in table.faults] == [(path, 4, "skipped")]
+    assert "timestamp 15" in table.faults[0].reason
+    assert "20 (line 3) and 20 (line 5)" in table.faults[0].reason
+
+
+def test_equal_timestamps_are_in_order(tmp_path: Path) -> None:
+    path = write(tmp_path / "g.csv", gaze_csv([10, 20, 20, 20, 15, 20, 30, 30]))
+    assert read_gaze(path) == [10, 20, 20, 20, 20, 30, 30]
+
+
+def test_of_two_rows_that_contradict_each_other_alone_the_later_is_dropped(tmp_path: Path) -> None:
+    assert read_gaze(write(tmp_path / "g.csv", gaze_csv([10, 30, 20, 40]))) == [10, 30, 40]
+
+
+def test_the_rows_kept_are_the_longest_time_ordered_subsequence_earliest_rows_first() -> None:
+    rng = random.Random(15)
+    for _ in range(500):
+        times = [rng.randint(0, 4) for _ in range(rng.randint(0, 8))]
+        in_order = (
+            list(kept)
+            for size in range(len(times), -1, -1)
+            for kept in itertools.combinations(range(len(times)), size)  # earliest rows first
+            if all(times[a] <= times[b] for a, b in itertools.pairwise(kept))
+        )
+        assert longest_in_order(times) == next(in_order), times
+
+
+def figure_dir(root: Path) -> Path:
+    return root / "participants" / "p1" / "fig"
+
+
+def test_one_bogus_row_far_in_the_future_costs_that_row_alone(tmp_path: Path) -> None:
+    root = make_dataset(tmp_path / "data")
+    gaze = write(
+        figure_dir(root) / "table" / "gazepoints.csv",
+        gaze_csv([1001, 1017, 9_999_999_999_999, *range(1033, 3000, 16)]),
+    )
+    report = import_gaipat(root, tmp_path / "out")
+    (dropped,) = [f for f in report.skipped if f.line]
+    assert (dropped.path, dropped.line) == (gaze, 4)
+    assert "timestamp 9999999999999" in dropped.reason
+    assert "1017 (line 3) and 1033 (line 5)" in dropped.reason
+    (figure,) = report.imported
+    assert figure.messages["fusion/gaze"] == len(gaze.read_text().splitlines()) - 2
+
+
+def test_one_bogus_row_stamped_zero_costs_that_row_alone_and_is_not_the_epoch(tmp_path: Path) -> None:
+    root = make_dataset(tmp_path / "data")
+    times = [1001, 1017, 1033, 0, 1049, 1065]
+    gaze = write(figure_dir(root) / "table" / "gazepoints.csv", gaze_csv(times))
+    report = import_gaipat(root, tmp_path / "out")
+    (dropped,) = [f for f in report.skipped if f.line]
+    assert (dropped.path, dropped.line) == (gaze, 5)
+    assert "timestamp 0 " in dropped.reason
+    assert "1033 (line 4) and 1049 (line 6)" in dropped.reason
+    (figure,) = report.imported
+    assert read_metadata(figure.path)["blockcopy.session"]["epoch_ns"] == str(1000 * 1_000_000)
+    gaze_t_ns = [m.message.t_ns for m in read_messages(figure.path, ["bc/gaipat-p1/fusion/gaze"])]
+    assert gaze_t_ns == [(t - 1000) * 1_000_000 for t in times if t]
+
+
+LATE_START_EVENTS = [
+    (4500, "start", "nan"),  # stamped after the first two grasps
+    (2000, "grasp", 1),
+    (3000, "release", 1),
+    (3500, "grasp", 1),
+    (4000, "release", 1),
+    (5000, "grasp", 1),
+    (6000, "release", 1),
+    (7000, "end", "nan"),
+]
+
+
+def test_a_start_stamped_after_the_first_grasps_is_taken_from_the_data(tmp_path: Path) -> None:
+    root = make_dataset(tmp_path / "data")
+    table = figure_dir(root) / "table"
+    events = write(
+        table / "events.csv", "timestamp,event,block_id\n" + "".join(map(csv_line, LATE_START_EVENTS))
+    )
+    held = {2000, 3500, 5000}
+    write(
+        table / "states.csv",
+        STATE_HEADER
+        + state_line(1000, A)
+        + "".join(state_line(t, D1, int(t in held)) for t, _, _ in LATE_START_EVENTS[1:-1]),
+    )
+    report = import_gaipat(root, tmp_path / "out")
+    (figure,) = report.imported
+    assert figure.events == {"trial_start": 1, "pick": 3, "place": 3, "trial_complete": 1}
+    assert not [f for f in report.skipped if f.path == events]
+    (repair,) = report.repaired
+    assert (repair.path, repair.line, repair.kind) == (events, 2, "repaired")
+    assert repair.reason == (
+        "start row at 4500 ms contradicts the data (first grasp at 2000 ms, line 3):"
+        " trial_start written at the figure's first sample, 1000 ms (table/states.csv)"
+    )
+    kinds = [
+        (m.message.kind, m.message.t_ns)  # type: ignore[attr-defined]
+        for m in read_messages(figure.path, ["bc/gaipat-p1/game/events"])
+    ]
+    assert kinds[0] == ("trial_start", 0)
+    assert [t for _, t in kinds] == sorted(t for _, t in kinds)
+    summary = report.lines()
+    assert summary[summary.index("repaired (1):") + 1] == f"  {repair}"
+    assert summary[0].endswith("3 skipped, 1 repaired")  # the missing figure and two bad gaze rows
+
+
+def test_a_start_after_the_first_gaze_sample_is_moved_to_that_sample(tmp_path: Path) -> None:
+    root = make_dataset(tmp_path / "data")
+    write(figure_dir(root) / "table" / "gazepoints.csv", gaze_csv([990, 1001, 1017]))
+    report = import_gaipat(root, tmp_path / "out")
+    (repair,) = report.repaired
+    assert (repair.path.name, repair.line) == ("events.csv", 2)
+    assert repair.reason == (
+        "start row at 1000 ms contradicts the data (table/gazepoints.csv starts at 990 ms):"
+        " trial_start written at the figure's first sample, 990 ms (table/gazepoints.csv)"
+    )
+    (figure,) = report.imported
+    assert read_metadata(figure.path)["blockcopy.session"]["epoch_ns"] == str(990 * 1_000_000)
+
+
+def test_a_figure_without_a_start_gets_one_at_the_first_sample_reported_as_repaired(tmp_path: Path) -> None:
+    root = make_dataset(tmp_path / "data")
+    events = write(
+        figure_dir(root) / "table" / "events.csv",
+        "timestamp,event,block_id\n2000,grasp,1\n3000,release,1\n4000,end,nan\n",
+    )
+    report = import_gaipat(root, tmp_path / "out")
+    assert [(f.path, f.line, f.reason) for f in report.repaired] == [
+        (events, 0, "no start event: trial_start written at the first sample")
+    ]
+    assert not [f for f in report.skipped if f.path == events]
+    (figure,) = report.imported
+    assert figure.events["trial_start"] == 1
 
 
 # --- frame, blocks, destinations ---------------------------------------------------------------
