@@ -25,6 +25,7 @@ pytestmark = pytest.mark.slow
 def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
     rng = random.Random(2026)
     kills: list[int] = []
+    opened: list[int] = []  # when each killed recorder said it was recording (its status's time)
     settings = (
         "session.time_scale=4",
         "roles.recorder.restart=on-failure",
@@ -38,13 +39,14 @@ def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
             for _ in range(3):
                 time.sleep(rng.uniform(1.0, 4.0))
                 pid = session.wait_pid("recorder")  # the restarted one may not be up yet
+
                 # On a loaded machine a restart can take longer than the pause: a kill before the
                 # new recorder has opened its segment leaves nothing to recover. Kill a recording one.
-                wait_for(
-                    lambda pid=pid: any(s.pid == pid and s.detail == "recording 0" for s in statuses),
-                    60,
-                    f"recorder {pid} to record",
-                )
+                def recording(pid: int = pid) -> list[int]:
+                    return [s.t_ns for s in list(statuses) if s.pid == pid and s.detail == "recording 0"]
+
+                wait_for(recording, 60, f"recorder {pid} to record")
+                opened.append(recording()[0])
                 kills.append(clock.now_ns())
                 os.kill(pid, signal.SIGKILL)
         status, stderr = session.finish()
@@ -53,15 +55,17 @@ def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
     assert len(files) == 4  # the first file and three segments
     recovered = [f for f in files if "blockcopy.recovery" in read_metadata(f)]
     assert len(recovered) == 3
-    for path, killed_at in zip(recovered, kills, strict=True):
+    for path, killed_at, opened_at in zip(recovered, kills, opened, strict=True):
         records = list(read_messages(path))
-        last = max(r.log_time_ns for r in records)
+        # a recorder killed before its first flush leaves an empty segment: it lost what it had
+        # received since it said it was recording
+        last = max((r.log_time_ns for r in records), default=opened_at)
         lost_ms = (killed_at - last) / scale / 1e6
         # The recorder flushes what it has received at least every 200 ms; what it had not yet
         # received is lost too. How late it was receiving, it says itself: the receive time minus
         # the sample's own time, over its last second (on a loaded machine this is not zero).
         recent = [r for r in records if r.log_time_ns > last - scale * 1e9]
-        behind_ms = max(0.0, max((r.log_time_ns - r.message.t_ns) / scale / 1e6 for r in recent))
+        behind_ms = max(0.0, *((r.log_time_ns - r.message.t_ns) / scale / 1e6 for r in recent))
         print(f"{path.name}: {lost_ms:.0f} ms of data lost by the kill (receiving {behind_ms:.0f} ms late)")
         assert lost_ms < 250 + behind_ms, (
             f"{path.name}: lost {lost_ms:.0f} ms, receiving {behind_ms:.0f} ms late"
