@@ -34,13 +34,13 @@ def test_the_selection_depends_on_the_training_fold_alone(study: Path) -> None:
     participants = np.array([dataset.participant(e) for e in rows.episodes])
     train, test = next(splits("participant", participants.tolist(), 3))
     grid = feature_grid(FeatureParams(window_s=1.0))
-    rows = build_rows(dataset, "pick", 75, 0)
     chosen = select_features(rows, train, participants, "participant", MODELS, grid)
     scrambled = rows.segments.copy()
     rng = np.random.default_rng(0)
     test_rows = rows.rows_of(test)
     scrambled[test_rows] = rng.uniform(0, 400, scrambled[test_rows].shape).astype(np.float32)
-    again = select_features(replace(rows, segments=scrambled), train, participants, "participant", MODELS, grid)
+    scrambled_rows = replace(rows, segments=scrambled)
+    again = select_features(scrambled_rows, train, participants, "participant", MODELS, grid)
     assert again == chosen
     # the inner accuracies are real measurements: the learned model's differ across the grid
     assert len(set(chosen.inner_accuracy["svm"].values())) > 1 and chosen.inner_accuracy["nearest"] == {}
