@@ -48,7 +48,7 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     while not ctx.stop.is_set():
         for control in drain(ctx):
             if control.command == "start_trial":
-                tracker.start_trial(control.trial)  # a new calibration, a new offset
+                tracker.start_trial(control.trial, control.t_ns)  # a new calibration, a new offset
         t = ticker.wait()
         origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
         if not valid:

@@ -97,6 +97,12 @@ class TrackerFaults:
     long_loss_every_min_s: float = 30.0
     long_loss_every_max_s: float = 60.0
     long_loss_median_s: float = 0.7
+    #: Extra offset at the screen's edge, growing linearly from its centre (direction per trial).
+    offset_gradient_deg: float = 0.0
+    #: The offset's random-walk drift within a trial (SD after one minute).
+    drift_deg_per_min: float = 0.0
+    #: The robot-mounted tracker loses the eyes while the robot moves faster than this (0: never).
+    reach_loss_speed_mm_s: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -220,6 +226,37 @@ class _Wobble:
         return np.asarray((self.amplitudes_deg * np.sin(phase)).sum(axis=2))
 
 
+#: Makes :class:`_Drift`'s RMS change over one minute its ``deg_per_min`` (0.357 without it).
+DRIFT_SCALE = 2.8
+
+
+@dataclass(frozen=True)
+class _Drift:
+    """A calibration that drifts: a slow random function of time (three sinusoids per axis, periods
+    of one to ten minutes), zero at the trial's start, whose RMS change over the first minute is
+    ``deg_per_min`` (:data:`DRIFT_SCALE` makes it so, measured over 400 draws)."""
+
+    amplitudes_deg: Array  # (2 axes, 3 components)
+    freqs_hz: Array
+    phases: Array
+    start_s: float
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator, deg_per_min: float, start_ns: int) -> _Drift:
+        freqs = rng.uniform(1 / 600, 1 / 60, size=(2, 3))
+        # a sinusoid of amplitude a changes by about a * 2 pi f * 60 s per minute at its steepest
+        spread = rng.uniform(0.5, 1.5, size=(2, 3))
+        amplitudes = DRIFT_SCALE * deg_per_min / (3 * 2 * math.pi * freqs * 60.0) * spread
+        return cls(amplitudes, freqs, rng.uniform(0, 2 * math.pi, size=(2, 3)), start_ns / 1e9)
+
+    def at_many(self, t_ns: IntArray) -> Array:
+        """The drift at each of ``t_ns``: shape ``(n, 2)`` degrees."""
+        t_s = (np.asarray(t_ns, dtype=np.float64) / 1e9)[:, None, None]
+        phase = 2 * math.pi * self.freqs_hz * t_s + self.phases
+        start = 2 * math.pi * self.freqs_hz * self.start_s + self.phases
+        return np.asarray((self.amplitudes_deg * (np.sin(phase) - np.sin(start))).sum(axis=2))
+
+
 class SimulatedMocap:
     """The robot's rigid-body pose as motion capture reports it.
 
@@ -324,6 +361,12 @@ class SimulatedEyeTracker:
     screen; the head sways a few mm) and points at the true gaze point, turned by a per-trial
     calibration offset and per-sample noise. Blinks, short losses and long losses (the head out of
     the tracking box) make samples invalid: ``(None, None, False, None)``.
+
+    Optional faults (``TrackerFaults``, 0 = off): the offset grows towards the screen's edges
+    (``offset_gradient_deg`` at the edge, in a direction drawn per trial) and drifts within a trial
+    (``drift_deg_per_min``); and the tracker, mounted on the robot, loses the eyes while the robot
+    moves faster than ``reach_loss_speed_mm_s`` (a reach or a swing), judged from the body's
+    position since the previous sample.
     """
 
     def __init__(
@@ -362,14 +405,48 @@ class SimulatedEyeTracker:
         self._sway_mm = head_sway_mm
         self._pupil_phase = float(misc_rng.uniform(0, 2 * math.pi))
         self.offset_deg: tuple[float, float] = (0.0, 0.0)
+        self._gradient: Array | None = None
+        self._drift: _Drift | None = None
+        self._last_position: tuple[int, Array] | None = None
         self.start_trial(0)
 
-    def start_trial(self, trial: int) -> None:
-        """Draw the calibration offset of ``trial`` (a new calibration each trial)."""
+    def start_trial(self, trial: int, start_ns: int = 0) -> None:
+        """Draw the calibration offset of ``trial`` (a new calibration each trial, at ``start_ns``)."""
         rng = np.random.default_rng([self._seed, trial, 7])
         magnitude = self.faults.offset_deg * math.exp(0.3 * float(rng.standard_normal()))
         angle = float(rng.uniform(0, 2 * math.pi))
         self.offset_deg = (magnitude * math.cos(angle), magnitude * math.sin(angle))
+        f = self.faults
+        # drawn after the offset, from the same per-trial stream: without them nothing changes
+        self._gradient = (
+            f.offset_gradient_deg * rng.uniform(-1.0, 1.0, size=(2, 2)) if f.offset_gradient_deg > 0 else None
+        )
+        self._drift = _Drift.draw(rng, f.drift_deg_per_min, start_ns) if f.drift_deg_per_min > 0 else None
+
+    def offsets_many(self, gaze_mm: Array, t_ns: IntArray) -> Array:
+        """The calibration offset (degrees, per axis) at each gaze point and time: ``(n, 2)``."""
+        out = np.tile(np.asarray(self.offset_deg, dtype=np.float64), (len(t_ns), 1))
+        if self._gradient is not None:
+            half = np.array([self.screen.width_mm / 2, self.screen.height_mm / 2])
+            rel = np.clip((np.asarray(gaze_mm, dtype=np.float64) - half) / half, -1.5, 1.5)
+            out += rel @ self._gradient.T
+        if self._drift is not None:
+            out += self._drift.at_many(t_ns)
+        return out
+
+    def _moving_fast(self, positions_m: Array, t_ns: IntArray) -> NDArray[np.bool_]:
+        """Whether the robot moved faster than ``reach_loss_speed_mm_s`` since the previous sample."""
+        limit = self.faults.reach_loss_speed_mm_s
+        t = np.asarray(t_ns, dtype=np.int64)
+        if limit <= 0 or not len(t):
+            return np.zeros(len(t), dtype=bool)
+        prev_t, prev_p = self._last_position or (int(t[0]), positions_m[0])
+        ts = np.concatenate([[prev_t], t])
+        ps = np.vstack([prev_p, positions_m])
+        dt_s = np.maximum(np.diff(ts), 1) / 1e9
+        speed_mm_s = 1000.0 * np.linalg.norm(np.diff(ps, axis=0), axis=1) / dt_s
+        self._last_position = (int(t[-1]), np.array(positions_m[-1], dtype=np.float64))
+        return np.asarray(speed_mm_s > limit)
 
     def eye_mm(self, t_ns: int) -> Array:
         """Where the eyes are at ``t_ns`` (screen mm)."""
@@ -389,14 +466,16 @@ class SimulatedEyeTracker:
     ) -> tuple[Vec3 | None, Vec3 | None, bool, float | None]:
         """``(origin_mm, direction, valid, pupil_mm)`` in the tracker frame, given the true body pose."""
         noise = self._noise_rng.normal(0.0, self.faults.noise_deg_rms / math.sqrt(2), size=2)
-        if not self.valid_at(t_ns):
+        fast = bool(self._moving_fast(np.asarray(pose.translation)[None, :], np.array([t_ns]))[0])
+        if not self.valid_at(t_ns) or fast:
             return None, None, False, None
         eye_mm = self.eye_mm(t_ns)
         gx, gy = gaze_track.at(t_ns)
         eye_m = self.screen.to_world_m(eye_mm)
         target_m = self.screen.to_world_m(np.array([gx, gy, 0.0]))
         d = (target_m - eye_m) / np.linalg.norm(target_m - eye_m)
-        d = _deflect(d, self.screen.x_axis, self.offset_deg[0] + noise[0], self.offset_deg[1] + noise[1])
+        ox, oy = self.offsets_many(np.array([[gx, gy]]), np.array([t_ns]))[0]
+        d = _deflect(d, self.screen.x_axis, ox + noise[0], oy + noise[1])
         origin_mm, direction = self.robot.ray_to_tracker(pose, eye_m, d)
         pupil_mm = 3.5 + 0.3 * math.sin(2 * math.pi * 0.05 * t_ns / 1e9 + self._pupil_phase)
         return _vec3(origin_mm), _vec3(direction), True, pupil_mm
@@ -412,7 +491,7 @@ class SimulatedEyeTracker:
         blink = self._blinks.covers_many(t_ns)
         loss = self._losses.covers_many(t_ns)
         away = self._long_losses.covers_many(t_ns)
-        valid = ~(blink | loss | away)
+        valid = ~(blink | loss | away | self._moving_fast(np.asarray(translations_m), t_ns))
         sway = self._sway.at_many(t_ns)
         x, y, z = self.eye_position_mm
         eye_mm = np.stack([x + self._sway_mm * sway[:, 0], y + self._sway_mm * sway[:, 1], np.full(n, z)], -1)
@@ -423,8 +502,9 @@ class SimulatedEyeTracker:
         right = self.screen.x_axis
         u = normalise(right - dot(d, right)[:, None] * d)
         v = np.cross(d, u)
-        yaw = np.tan(np.radians(self.offset_deg[0] + noise[:, 0]))
-        pitch = np.tan(np.radians(self.offset_deg[1] + noise[:, 1]))
+        offset = self.offsets_many(gaze, t_ns)
+        yaw = np.tan(np.radians(offset[:, 0] + noise[:, 0]))
+        pitch = np.tan(np.radians(offset[:, 1] + noise[:, 1]))
         d = normalise(d + yaw[:, None] * u + pitch[:, None] * v)
         # world -> tracker: the inverse of body ∘ mount
         tracker_rot = np.einsum("nij,jk->nik", rotations, self.robot.tracker.rotation)

@@ -169,7 +169,7 @@ class BatchSession:
                     stage, due_ns = "start", t + START_AFTER_PREPARE_NS
                 elif stage == "start":
                     self._complete_ns = None
-                    self.devices.tracker.start_trial(index)
+                    self.devices.tracker.start_trial(index, t)
                     self.bus.session_event(t, "trial_start", trial.name)
                     self.runner.start_trial(index, trial.seed, t + LATENCY_NS)
                     stage, due_ns, start_ns = "run", t + timeout_ns, t

@@ -15,7 +15,7 @@ from typing import Literal, TypeAlias
 
 import numpy as np
 
-from devices.participant.gaze import MS, Aim, GazePlanner
+from devices.participant.gaze import MS, Aim, GazePlanner, segment
 from devices.participant.population import ParticipantParams
 from runtime.messages import (
     GameObject,
@@ -111,6 +111,41 @@ class EpisodePlanner:
     def _pick_one(self, objects: list[GameObject]) -> GameObject:
         return objects[int(self.rng.integers(len(objects)))]
 
+    def _chance(self, p: float) -> bool:
+        """True with probability ``p``; draws nothing when ``p`` is 0 (a mechanism that is off
+        leaves every other draw, and so the whole simulation, unchanged)."""
+        return p > 0 and bool(self.rng.random() < p)
+
+    def _search(self, distractors: list[GameObject]) -> list[Aim]:
+        """Search fixations on distractors (dropped first when time is short)."""
+        if self.p.search_fixations_mean <= 0 or not distractors:
+            return []
+        n = int(self.rng.poisson(self.p.search_fixations_mean))
+        return [self.gaze.aim(self._pick_one(distractors), keep=0) for _ in range(n)]
+
+    def _final_look(
+        self, t_land: int, final: Aim, obj: GameObject, end_ns: int, rival: GameObject | None, act_ns: int
+    ) -> list[GazeSegment]:
+        """The dwell on ``obj`` from ``t_land`` to ``end_ns``; with ``p_late_revisit`` and a
+        ``rival``, broken once before the action at ``act_ns`` by a glance at the rival (the
+        paper's close competitors), leaving at least 150 ms after landing and returning by
+        about 150 ms before the action."""
+        g = self.gaze
+        room = min(end_ns, act_ns) - t_land - 600 * MS  # 150 ms before, ~300 ms glance, 150 ms after
+        if rival is None or room < 0 or not self._chance(self.p.p_late_revisit):
+            return g.dwell(t_land, final.point_mm, obj, end_ns)
+        leave = t_land + 150 * MS + round(float(self.rng.uniform(0.0, 1.0)) * room)
+        segments = g.dwell(t_land, final.point_mm, obj, leave)
+        here = segments[-1].to_mm if segments else final.point_mm
+        glance = g.aim(rival)
+        arrive = leave + g.saccade_ns(here, glance.point_mm)
+        segments.append(segment(leave, arrive, here, glance.point_mm, rival.id))
+        back_at = arrive + round(float(self.rng.uniform(120, 250)) * MS)
+        again = g.aim(obj)
+        landed = back_at + g.saccade_ns(glance.point_mm, again.point_mm)
+        segments.append(segment(back_at, landed, glance.point_mm, again.point_mm, obj.id))
+        return segments + g.dwell(landed, again.point_mm, obj, max(end_ns, landed + 100 * MS))
+
     def _reach(self, tip_from: Vec3, obj: GameObject, free_ns: int, act_ns: int) -> tuple[TipSegment, int]:
         """The tip's reach to ``obj``, ending shortly before ``act_ns``, and the action time (later
         than ``act_ns`` only if the hand cannot make it in time)."""
@@ -163,7 +198,10 @@ class EpisodePlanner:
         act_ns = episode_start_ns + round(duration_s * S)
         tip, act_ns = self._reach(tip_from[1], target, max(hand_free_ns, tip_from[0]), act_ns)
         no_look = bool(self.rng.random() < self.p.p_no_look)
-        segments, gaze_end = self._pick_gaze(open_cells, pieces, target, dest, gaze_from, act_ns, no_look)
+        distractors = _distractors(scene, open_cells, pieces)
+        segments, gaze_end = self._pick_gaze(
+            open_cells, pieces, target, dest, gaze_from, act_ns, no_look, distractors
+        )
         commands: list[tuple[Command, Gate]] = [(s, "") for s in segments]
         commands.append((tip, ""))
         commands.append((HandleCommand(t_ns=0, at_ns=act_ns, kind="trigger_down"), "pick"))
@@ -180,6 +218,7 @@ class EpisodePlanner:
         gaze_from: tuple[int, Vec2],
         act_ns: int,
         no_look: bool,
+        distractors: list[GameObject],
     ) -> tuple[list[GazeSegment], tuple[int, Vec2]]:
         p, g = self.p, self.gaze
         other_pieces = [o for o in pieces if o.id != target.id]
@@ -199,6 +238,8 @@ class EpisodePlanner:
             aims.insert(at, g.aim(self._pick_one(competitors), keep=6 if i == 0 else 3))
         if not no_look and self.rng.random() < p.p_planning:
             aims += [g.aim(target, 5), g.aim(dest, 5), g.aim(target, 4), g.aim(dest, 4)]
+        for aim in self._search(distractors):
+            aims.insert(int(self.rng.integers(len(aims) + 1)), aim)
 
         def filler() -> Aim:
             r = self.rng.random()
@@ -214,9 +255,25 @@ class EpisodePlanner:
         final = g.aim(final_obj, keep=9)
         t0, p0 = gaze_from
         segments, t_land = g.approach(t0, p0, aims, filler, 0, final, max(act_ns - look, t0))
-        leave_ns = act_ns + self._normal_ns(p.after_pick_mean_s, p.after_pick_sd_s, 0.35, 1.2)
-        segments += g.dwell(t_land, final.point_mm, final_obj, max(leave_ns, t_land + 100 * MS))
-        return segments, (max(leave_ns, t_land + 100 * MS), segments[-1].to_mm)
+        leave_ns = max(
+            act_ns + self._normal_ns(p.after_pick_mean_s, p.after_pick_sd_s, 0.35, 1.2), t_land + 100 * MS
+        )
+        rival = _closest(final_obj, other_pieces)
+        if no_look or not self._chance(p.p_leave_before_pick):
+            segments += self._final_look(t_land, final, final_obj, leave_ns, rival, act_ns)
+            return segments, (leave_ns, segments[-1].to_mm)
+        # the eyes move on to where the piece will go (or the pattern) before the hand has it
+        lead = self._look_ns(p.leave_before_pick_median_s, 0.5, 0.08, 0.9)
+        depart = max(t_land + 150 * MS, act_ns - lead)
+        segments += self._final_look(t_land, final, final_obj, depart, rival, depart)
+        here = segments[-1].to_mm if len(segments) else final.point_mm
+        nxt_obj = dest if self.rng.random() < 0.7 else self._pick_one(open_cells)
+        nxt = g.aim(nxt_obj, keep=9)
+        landed = depart + g.saccade_ns(here, nxt.point_mm)
+        segments.append(segment(depart, landed, here, nxt.point_mm, nxt_obj.id))
+        end = max(leave_ns, landed + 100 * MS)
+        segments += g.dwell(landed, nxt.point_mm, nxt_obj, end)
+        return segments, (end, segments[-1].to_mm)
 
     # --- place ---------------------------------------------------------------------------------
 
@@ -291,7 +348,14 @@ class EpisodePlanner:
         pieces = [o for o in scene.stock.values() if o.present]
         aims: list[Aim] = []
         n_glances = self._count()
-        if not no_look:
+        late = not no_look and bool(rivals) and self._chance(p.p_late_choice)
+        if late:
+            # the destination is chosen late: the matching cells are scanned first, in any order,
+            # and the chosen one is looked at only in the final look
+            scan = [rivals[int(k)] for k in self.rng.permutation(len(rivals))[: int(self.rng.integers(1, 4))]]
+            aims += [g.aim(c, keep=8) for c in scan]
+            n_glances -= len(scan)
+        elif not no_look:
             aims.append(g.aim(dest, keep=8))
             if rivals and self.rng.random() < p.p_trending:
                 order = self.rng.permutation(len(rivals))[: int(self.rng.integers(1, 3))]
@@ -303,6 +367,8 @@ class EpisodePlanner:
         for i in range(max(0, n_glances)):
             at = 1 + int(self.rng.integers(len(aims))) if aims else 0
             aims.insert(at, g.aim(self._pick_one(pool), keep=6 if i == 0 else 3))
+        for aim in self._search(_distractors(scene, open_cells, [])):
+            aims.insert(int(self.rng.integers(len(aims) + 1)), aim)
         if no_look:
             final_obj = self._pick_one(pieces) if pieces and self.rng.random() < 0.5 else self._pick_one(pool)
         else:
@@ -310,7 +376,7 @@ class EpisodePlanner:
 
         def filler() -> Aim:
             r = self.rng.random()
-            if not no_look and r < 0.35:
+            if not no_look and not late and r < 0.35:
                 return g.aim(dest)
             if r < 0.65 or not pieces:
                 return g.aim(self._pick_one(open_cells))
@@ -319,6 +385,8 @@ class EpisodePlanner:
         look = self._look_ns(
             p.place_look_median_s, p.place_look_sigma, p.place_look_min_s, p.place_look_max_s
         )
+        if late:  # decided late, looked at late (assumed: about half the usual final look)
+            look = round(look * float(self.rng.uniform(0.4, 0.7)))
         final = g.aim(final_obj, keep=9)
         t0, p0 = gaze_from
         filler_at = 0 if no_look else 1  # the first look after the pick goes to the destination
@@ -326,5 +394,20 @@ class EpisodePlanner:
         leave_ns = max(
             act_ns + self._normal_ns(p.after_place_mean_s, p.after_place_sd_s, 0.15, 1.0), t_land + 100 * MS
         )
-        segments += g.dwell(t_land, final.point_mm, final_obj, leave_ns)
+        rival = None if no_look else _closest(dest, rivals or others)
+        segments += self._final_look(t_land, final, final_obj, leave_ns, rival, act_ns)
         return segments, (leave_ns, segments[-1].to_mm)
+
+
+def _closest(obj: GameObject, others: list[GameObject]) -> GameObject | None:
+    """The object of ``others`` nearest to ``obj`` (its closest competitor), None if there is none."""
+    rest = [o for o in others if o.id != obj.id]
+    return min(rest, key=lambda o: math.hypot(o.x_mm - obj.x_mm, o.y_mm - obj.y_mm)) if rest else None
+
+
+def _distractors(scene: Scene, open_cells: list[GameObject], pieces: list[GameObject]) -> list[GameObject]:
+    """What a search may land on that is no candidate of the action: the cells already built and the
+    stock pieces of which no cell is open (a place's ``pieces`` is empty: every stock piece)."""
+    candidates = {o.id for o in open_cells} | {o.id for o in pieces}
+    done = [c for c in scene.cells if c.id not in candidates]
+    return done + [o for o in scene.stock.values() if o.id not in candidates]

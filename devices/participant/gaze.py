@@ -112,11 +112,36 @@ class GazePlanner:
         t, prev = t0_ns + (room if not aims else 0), p0
         for aim, dur in zip(aims, scaled, strict=True):
             end = t + self.saccade_ns(prev, aim.point_mm)
-            segments.append(segment(t, end, prev, aim.point_mm, aim.target_id))
+            short = self._undershoot(t, end, prev, aim, dur)
+            if short:
+                segments += short
+            else:
+                segments.append(segment(t, end, prev, aim.point_mm, aim.target_id))
             t, prev = end + dur, aim.point_mm
         start = t_land_ns - self.saccade_ns(prev, final.point_mm)
         segments.append(segment(start, t_land_ns, prev, final.point_mm, final.target_id))
         return segments, t_land_ns
+
+    def _undershoot(self, t: int, end: int, a: Vec2, aim: Aim, fixation_ns: int) -> list[GazeSegment]:
+        """With ``p_undershoot``, the saccade ``a`` -> ``aim`` landing at ``end`` as a primary
+        saccade that falls 5-15 % short, a brief fixation (100-150 ms) and a corrective saccade,
+        taking that time from the fixation that follows (Becker 1989: primary saccades undershoot
+        by about 10 %, corrected after 100-150 ms). Nothing when the fixation is too short for it."""
+        p = self.params.p_undershoot
+        if p <= 0 or not self.rng.random() < p:
+            return []
+        k = float(self.rng.uniform(0.85, 0.95))
+        b = aim.point_mm
+        mid = (a[0] + k * (b[0] - a[0]), a[1] + k * (b[1] - a[1]))
+        primary = t + self.saccade_ns(a, mid)
+        pause = round(float(self.rng.uniform(100, 150)) * MS)
+        corrected = primary + pause + self.saccade_ns(mid, b)
+        if corrected > end + fixation_ns - round(self.params.fixation_min_ms * MS):
+            return []  # the next saccade still leaves at ``end + fixation_ns``
+        return [
+            segment(t, primary, a, mid, aim.target_id),
+            segment(primary + pause, corrected, mid, b, aim.target_id),
+        ]
 
     def dwell(self, t_land_ns: int, p_land: Vec2, obj: GameObject, t_end_ns: int) -> list[GazeSegment]:
         """Refixations on ``obj`` from the landing at ``t_land_ns`` until ``t_end_ns``."""

@@ -33,6 +33,11 @@ def _trait(section: str, doc: str) -> Any:
     return field(metadata={"section": section, "doc": doc})
 
 
+def _optional(section: str, doc: str) -> Any:
+    """A trait a profile may leave out: 0, the mechanism is off (docs/participant-model.md)."""
+    return field(default=0.0, metadata={"section": section, "doc": doc})
+
+
 @dataclass(frozen=True)
 class ParticipantParams:
     """One person's drawn traits (seconds ``_s``, milliseconds ``_ms``, probabilities ``p_``)."""
@@ -99,6 +104,16 @@ class ParticipantParams:
     long_loss_every_min_s: float = _trait("eye_tracker", "head out of the box: shortest interval")
     long_loss_every_max_s: float = _trait("eye_tracker", "head out of the box: longest interval")
     long_loss_median_s: float = _trait("eye_tracker", "median time the head stays out")
+    # what real gaze shows and the first profile lacked (issue 15; each is off at 0)
+    p_leave_before_pick: float = _optional("gaze", "picks whose gaze leaves the piece before the trigger")
+    leave_before_pick_median_s: float = _optional("gaze", "how long before the trigger it leaves (median)")
+    p_late_revisit: float = _optional("gaze", "final looks interrupted by a glance at the closest competitor")
+    search_fixations_mean: float = _optional("gaze", "extra search fixations on distractors per episode")
+    p_undershoot: float = _optional("gaze", "saccades that fall short and are corrected")
+    p_late_choice: float = _optional("gaze", "places chosen after scanning the matching cells")
+    offset_gradient_deg: float = _optional("eye_tracker", "extra offset from the screen's centre to its edge")
+    drift_deg_per_min: float = _optional("eye_tracker", "random-walk drift of the offset within a trial")
+    reach_loss_speed_mm_s: float = _optional("eye_tracker", "robot speed above which the eyes are lost")
 
     def tracker_faults(self) -> TrackerFaults:
         """The eye tracker's fault model for this person."""
@@ -107,6 +122,10 @@ class ParticipantParams:
 
 
 TRAITS: dict[str, str] = {f.name: f.metadata["section"] for f in fields(ParticipantParams)}
+#: Traits a profile may leave out, with the value they then take (the mechanism off).
+OPTIONAL: dict[str, float] = {
+    f.name: float(f.default) for f in fields(ParticipantParams) if isinstance(f.default, float)
+}
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(TRAITS.values()))
 
 
@@ -136,6 +155,8 @@ class Population:
     source: str = "<dict>"
 
     def __post_init__(self) -> None:
+        for name, value in OPTIONAL.items():
+            self.traits.setdefault(name, Dist(value))
         missing = sorted(set(TRAITS) - set(self.traits))
         unknown = sorted(set(self.traits) - set(TRAITS))
         if missing or unknown:

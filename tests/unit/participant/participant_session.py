@@ -113,8 +113,10 @@ def play_trial(
     return run
 
 
-def play_people(n_people: int, trials: int, population_seed: int = 1) -> list[TrialRun]:
-    population = Population.named("default")
+def play_people(
+    n_people: int, trials: int, population_seed: int = 1, population: Population | None = None
+) -> list[TrialRun]:
+    population = population or Population.named("default")
     params = GameParams()
     runs = []
     for person in range(n_people):
