@@ -13,6 +13,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
@@ -77,8 +79,9 @@ def train_main(
         with single_openmp():
             for action in ACTIONS:
                 rows = build_rows(dataset, action, params.window, 0)
+                fit = rows.trainable(np.arange(len(rows.y)))
                 fitted[action] = {
-                    m: make_model(m, action, params, seed).fit(rows.X(0), rows.y) for m in models
+                    m: make_model(m, action, params, seed).fit(rows.X(0, fit), rows.y[fit]) for m in models
                 }
         manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
     except (PredictorError, RecordingError, ValueError) as err:

@@ -59,6 +59,17 @@ class RowSet:
         since_pick = np.array([e.action_index - e.start_index for e in self.episodes], dtype=np.int64)
         return shifts <= since_pick[None, :]
 
+    @property
+    def has_target(self) -> NDArray[np.bool_]:
+        """Per row, whether its episode's chosen object is among the candidates. An episode whose
+        target is not is scored (a miss for every model) but never trained on: it has no positive
+        row, and its rows would teach that none of them was chosen."""
+        return np.array([e.label >= 0 for e in self.episodes], dtype=bool)[self.episode]
+
+    def trainable(self, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        """``rows`` without those of episodes whose target is not a candidate."""
+        return rows[self.has_target[rows]]
+
     def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
         """Row indices of the given episodes (sorted, so episodes stay contiguous)."""
         return np.flatnonzero(np.isin(self.episode, episodes))

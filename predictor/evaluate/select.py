@@ -77,7 +77,7 @@ def select_features(
     """Each model's parameters from ``grid``, by the inner cross-validation over ``train_eps``
     (``participants``: each episode's participant, for the ``participant`` protocol)."""
     inner = list(splits(protocol, participants[train_eps].tolist(), INNER_FOLDS, seed))
-    folds = [(rows.rows_of(train_eps[tr]), rows.rows_of(train_eps[va])) for tr, va in inner]
+    folds = [(rows.trainable(rows.rows_of(train_eps[tr])), rows.rows_of(train_eps[va])) for tr, va in inner]
     chosen: dict[str, FeatureParams] = {}
     accuracy: dict[str, dict[str, float]] = {}
     for name in models:

@@ -21,8 +21,10 @@ def fit_models(
     action: Action,
     params: dict[str, FeatureParams] | None = None,
 ) -> dict[str, Any]:
-    """Every configured model fitted on the t_prior = 0 windows of ``train_rows``, with its
-    ``params`` (default: ``config.features`` for all)."""
+    """Every configured model fitted on the t_prior = 0 windows of ``train_rows`` (those of
+    episodes with a target among their candidates: :meth:`RowSet.trainable`), with its ``params``
+    (default: ``config.features`` for all)."""
+    train_rows = rows.trainable(train_rows)
     X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
     chosen = params or {}
     with single_openmp():
