@@ -182,13 +182,11 @@ class Population:
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> Population:
-        """Load a profile file (``yaml.safe_load``, then :meth:`from_dict`)."""
+        """Load a profile file (``yaml.safe_load``, then :meth:`from_dict`). A profile may start
+        from another: ``extends: default`` (a bundled name or a path) takes every trait of that
+        profile, and the file's own sections then set the traits they name."""
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (OSError, yaml.YAMLError) as err:
-            raise ProfileError(f"{path}: cannot read profile: {err}") from err
-        return cls.from_dict(data, str(path))
+        return cls.from_dict(_resolved(path), str(path))
 
     @classmethod
     def named(cls, name_or_path: str) -> Population:
@@ -208,6 +206,46 @@ class Population:
     def draw(self, rng: np.random.Generator) -> ParticipantParams:
         """One person: every trait drawn from its distribution (in declaration order)."""
         return ParticipantParams(**{name: self.traits[name].draw(rng) for name in TRAITS})
+
+
+def _resolved(path: Path, seen: tuple[Path, ...] = ()) -> Any:
+    """The profile at ``path`` with its ``extends`` chain merged in (sections key by key)."""
+    data = _read(path)
+    if not (isinstance(data, dict) and "extends" in data):
+        return data
+    data = dict(data)
+    base_name = data.pop("extends")
+    if not isinstance(base_name, str):
+        raise ProfileError(f"{path}: extends: expected a profile name or path, got {base_name!r}")
+    base_path = _profile_path(base_name, path.parent)
+    if base_path.resolve() in seen or len(seen) > 8:
+        raise ProfileError(f"{path}: extends {base_name!r}: a profile cannot extend itself")
+    base = _resolved(base_path, (*seen, path.resolve()))
+    if not isinstance(base, dict):
+        raise ProfileError(f"{path}: extends {base_name!r}: not a mapping of sections")
+    merged = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+    for section, entries in data.items():
+        if isinstance(entries, dict) and isinstance(merged.get(section), dict):
+            merged[section].update(entries)
+        else:
+            merged[section] = entries
+    return merged
+
+
+def _read(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as err:
+        raise ProfileError(f"{path}: cannot read profile: {err}") from err
+
+
+def _profile_path(name_or_path: str, beside: Path) -> Path:
+    """A bundled profile by name, else a path (relative to the profile that names it)."""
+    bundled = PROFILES_DIR / f"{name_or_path}.yaml"
+    if bundled.is_file():
+        return bundled
+    path = Path(name_or_path)
+    return path if path.is_absolute() else beside / path
 
 
 def _dist(spec: Any, where: str) -> Dist:

@@ -122,6 +122,10 @@ def summarise(m: Measures) -> dict[str, Any]:
             "n": int(fix.size),
         },
         "final_look_before_pick_s": _median(m.final_pick_s),
+        # of all picks: a pick without a look at its piece the stats can see counts as not
+        "picks_final_look_from_0_5_s": (
+            sum(x >= 0.5 for x in m.final_pick_s) / len(m.pick_s) if m.pick_s else math.nan
+        ),
         "final_look_before_place_s": _median(m.final_place_s),
         "first_destination_look_after_pick_s": _median(m.first_dest_s),
         "valid_gaze_fraction": m.valid / m.samples if m.samples else math.nan,

@@ -65,7 +65,7 @@ def test_unknown_section_missing_trait_and_bad_spec_are_errors() -> None:
 
 
 def test_a_wrong_profile_name_lists_the_bundled_ones() -> None:
-    with pytest.raises(ProfileError, match=r"\['default'\]"):
+    with pytest.raises(ProfileError, match=r"\['default', 'people'\]"):
         Population.named("no-such-profile")
 
 
@@ -74,3 +74,19 @@ def test_dist_clips_to_its_bounds() -> None:
     rng = np.random.default_rng(0)
     values = [d.draw(rng) for _ in range(200)]
     assert min(values) == 0.5 and max(values) == 1.5
+
+
+def test_a_profile_extends_another_and_sets_what_it_names(tmp_path: Path) -> None:
+    people = Population.named("people")
+    default = Population.named("default")
+    assert people.traits["pick_mean_s"] == default.traits["pick_mean_s"]
+    assert people.traits["p_leave_before_pick"].mean > 0 and default.traits["p_leave_before_pick"].mean == 0
+    own = tmp_path / "mine.yaml"
+    own.write_text("extends: people\ngaze:\n  p_late_choice: 0.9\n")
+    mine = Population.from_yaml(own)
+    assert mine.traits["p_late_choice"].mean == 0.9
+    assert mine.traits["p_leave_before_pick"] == people.traits["p_leave_before_pick"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("extends: nowhere\n")
+    with pytest.raises(ProfileError, match="nowhere"):
+        Population.from_yaml(bad)

@@ -1,0 +1,161 @@
+"""The simulated participant against its targets (issue 15), in one table.
+
+    .venv/bin/python tools/participant_targets.py [--config configs/study-people.yaml]
+                                                  [--work DIR] [--gaipat DIR]
+
+Simulates the paper's 16 x 3 study (seed 0) with the config's participant profile into ``--work``
+(unless it is there already), evaluates it exactly as the paper does (5-fold CV over episodes,
+the paper's SVM, its low-chance subsets), measures it with ``blockcopy stats``, and prints every
+target beside the paper's figure (or, for the two gaze-at-the-grasp shares, GAIPAT's per setup,
+from the imported subset in ``--work``). About 4 minutes on 2 cores for a new profile.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+PAPER = (
+    json.loads((REPO.parent / "shared" / "reference" / "paper_numbers.json").read_text())
+    if (REPO.parent / "shared" / "reference" / "paper_numbers.json").is_file()
+    else None
+)
+#: The paper's low-chance accuracies (Results), used when ../shared is absent.
+PAPER_CURVES = {
+    "pick": [[0.0, 0.8794], [0.5, 0.7236], [1.0, 0.5807]],
+    "place": [[0.0, 0.9325], [1.5, 0.8006], [3.0, 0.6399]],
+}
+PAPER_PER_OBJECT = {"pick": 0.896, "place": 0.983}
+PAPER_TIMING = {"pick": (3.61, 1.36), "place": (4.65, 1.34)}
+RATE_HZ = 75.0
+
+
+def blockcopy(*args: str) -> None:
+    subprocess.run([sys.executable, "-m", "blockcopy.cli", *args], cwd=REPO, check=True)
+
+
+def at(block: dict[str, Any], model: str, t_s: float, low: bool = True) -> float:
+    curve = (block["low_chance"] if low else block)["accuracy"][model]
+    return float(curve[round(t_s * RATE_HZ)])
+
+
+def stats(paths: list[Path]) -> dict[str, Any]:
+    from predictor.stats.measures import measure, summarise
+
+    return summarise(measure(paths))
+
+
+def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, str, str, str]]:
+    from predictor.cli import evaluate_main
+
+    out = work / "eval-kfold5"
+    if evaluate_main([study], out, "kfold5", max_prior_s=3.0, compare_gaps=False) != 0:
+        raise SystemExit("evaluate failed")
+    report = json.loads((out / "report.json").read_text())["protocols"]["kfold5"]
+    curves = PAPER["accuracy_vs_t_prior"] if PAPER else PAPER_CURVES
+    rows: list[tuple[str, str, str, str]] = []
+
+    def add(name: str, ours: float, target: float, unit: str = "%") -> None:
+        k = 100 if unit == "%" else 1
+        fmt = "{:.1f}" if unit == "%" else "{:.2f}"
+        rows.append((name, fmt.format(k * ours), fmt.format(k * target), f"{k * (ours - target):+.2f}"))
+
+    for action in ("pick", "place"):
+        for t_s, paper in curves[action]:
+            add(f"{action} SVM, low-chance, t_prior {t_s:g} s", at(report[action], "svm", t_s), paper)
+    for action in ("pick", "place"):
+        per_object = PAPER["per_object_accuracy"][action] if PAPER else PAPER_PER_OBJECT[action]
+        add(f"{action} per-object accuracy", report[action]["per_object_accuracy"], per_object)
+    s = stats([study])
+    timing = PAPER["timing_s"] if PAPER else {a: {"mean": m, "sd": d} for a, (m, d) in PAPER_TIMING.items()}
+    for action in ("pick", "place"):
+        add(f"{action} episode mean (s)", s[f"{action}_s"]["mean"], timing[action]["mean"], "s")
+        add(f"{action} episode SD (s)", s[f"{action}_s"]["sd"], timing[action]["sd"], "s")
+    rows.append(("mismatch rate", f"{100 * s['mismatch_rate']:.1f}", "3.0 (profile)", ""))
+    rows.append(
+        ("final look before a pick, median (s)", f"{s['final_look_before_pick_s']['median']:.2f}", "~0.6", "")
+    )
+    rows.append(
+        (
+            "final look before a place, median (s)",
+            f"{s['final_look_before_place_s']['median']:.2f}",
+            "~1.25",
+            "",
+        )
+    )
+    grasp = [("simulated", report["pick"]["accuracy"]["nearest"][0], s["picks_final_look_from_0_5_s"])]
+    if gaipat is not None:
+        g_out = work / "eval-gaipat"
+        if evaluate_main([gaipat], g_out, "participant", max_prior_s=0.0, compare_gaps=False) != 0:
+            raise SystemExit("evaluate gaipat failed")
+        g = json.loads((g_out / "report.json").read_text())["protocols"]["participant"]["pick"]
+        grasp.append(
+            ("GAIPAT, all", g["accuracy"]["nearest"][0], stats([gaipat])["picks_final_look_from_0_5_s"])
+        )
+        for setup, block in g.get("per_setup", {}).items():
+            dirs = [d for d in gaipat.iterdir() if d.is_dir() and _setup_of(d) == setup]
+            share = stats(dirs)["picks_final_look_from_0_5_s"] if dirs else float("nan")
+            grasp.append((f"GAIPAT, {setup}", block["accuracy"]["nearest"][0], share))
+    for who, nearest, early in grasp:
+        rows.append(
+            (f"picks whose nearest object at the grasp is the target ({who})", f"{100 * nearest:.1f}", "", "")
+        )
+        rows.append(
+            (f"picks whose final look starts >= 0.5 s before the grasp ({who})", f"{100 * early:.1f}", "", "")
+        )
+    return rows
+
+
+def _setup_of(participant_dir: Path) -> str | None:
+    from runtime.recording import find_recordings, read_session_metadata
+
+    files = find_recordings([participant_dir])
+    return read_session_metadata(files[0], required=False).extra.get("setup") if files else None
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--config", type=Path, default=REPO / "configs" / "study-people.yaml")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/participant-targets"))
+    parser.add_argument("--gaipat", type=Path, default=REPO.parent / "shared" / "data" / "gaipat")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    work = args.work / args.config.stem
+    study = work / "study"
+    if not study.is_dir():
+        blockcopy(
+            "simulate",
+            "--participants",
+            "16",
+            "--trials",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            str(study),
+            "--config",
+            str(args.config),
+        )
+    gaipat: Path | None = None
+    if args.gaipat.is_dir():
+        gaipat = args.work / "gaipat"
+        if not gaipat.is_dir():
+            blockcopy("import", "gaipat", str(args.gaipat), "--out", str(gaipat))
+    rows = rows_for(study, gaipat, work)
+    print(f"| target ({args.config.name}, 16 x 3, seed 0) | ours | paper / reference | difference |")
+    print("| --- | --- | --- | --- |")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
