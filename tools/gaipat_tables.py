@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
-MODELS = ("svm", "boost", "nearest", "dwell")
+MODELS = ("svm", "boost", "nearest", "dwell", "nearest_valid", "dwell_valid")
+BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
 AT = (0, 37, 75)  # t_prior 0, 0.49 and 1 s: samples at 75 Hz
 SETUPS = (("head_mounted", "head-mounted"), ("remote", "remote"))
 
@@ -55,7 +56,7 @@ def block(report: dict[str, Any], action: str) -> dict[str, Any]:
 
 
 def sigma_table(gaipat: Path, work: Path) -> None:
-    print("| σ, gaps | svm | boost | nearest | dwell |\n| --- | --- | --- | --- | --- |")
+    print("| σ, gaps | " + " | ".join(MODELS) + " |\n|" + " --- |" * (len(MODELS) + 1))
     grid = [(s, "hold", 4.0) for s in (20, 32, 45, 60)] + [(s, "zero", 4.0) for s in (20, 32, 45, 60)]
     for sigma, fill, window in [*grid, (32, "hold", 2.0)]:
         name = f"{sigma} mm, {fill}" + (f", {window:g} s window" if window != 4.0 else "")
@@ -78,18 +79,30 @@ def sigma_table(gaipat: Path, work: Path) -> None:
         print(f"| {name} | " + " | ".join(cells) + " |")
 
 
-def results_tables(report: dict[str, Any]) -> None:
+def results_tables(report: dict[str, Any], nested: bool = False) -> None:
     for action in ("pick", "place"):
-        a = block(report, action)
+        a = report["nested"]["participant"][action] if nested else block(report, action)
         rows = [("all", a)]
         rows += [(label, a["per_setup"][s]) for s, label in SETUPS]
         rows.append(("low-chance", a["low_chance"]))
-        print(f"\n| {action} | n | chance | svm | boost | nearest | dwell |")
-        print("| --- | --- | --- | --- | --- | --- | --- |")
+        print(f"\n| {action} | n | chance | " + " | ".join(MODELS) + " |")
+        print("|" + " --- |" * (len(MODELS) + 3))
         for label, b in rows:
             cells = " | ".join(pct(b["accuracy"][m]) for m in MODELS)
             print(f"| {label} | {b['n_episodes']} | {100 * b['chance']:.1f} | {cells} |")
-    print("\nMargin over the better baseline, t_prior 0..1 s (76 points), min / mean:\n")
+    if nested:
+        for action in ("pick", "place"):
+            folds = report["nested"]["participant"][action]["feature_selection"]["per_fold"]
+            chosen = {
+                m: [f"{f[m]['sigma_mm']:g}/{f[m]['gap_fill']}" for f in folds]
+                for m in ("svm", "boost", "dwell")
+            }
+            print(
+                f"\n{action}: chosen per fold (σ mm / gaps): "
+                + "; ".join(f"{m} {', '.join(v)}" for m, v in chosen.items())
+            )
+        return
+    print("\nMargin over the best baseline (of four), t_prior 0..1 s (76 points), min / mean:\n")
     print("| | pick boost | pick svm | place boost | place svm |\n| --- | --- | --- | --- | --- |")
     for setup, label in ((None, "all"), *SETUPS):
         cells = []
@@ -97,7 +110,7 @@ def results_tables(report: dict[str, Any]) -> None:
             a = block(report, action)
             acc = a["accuracy"] if setup is None else a["per_setup"][setup]["accuracy"]
             for m in ("boost", "svm"):
-                d = [100 * (acc[m][i] - max(acc["nearest"][i], acc["dwell"][i])) for i in range(76)]
+                d = [100 * (acc[m][i] - max(acc[b][i] for b in BASELINES)) for i in range(76)]
                 cells.append(f"{min(d):+.1f} / {sum(d) / len(d):+.1f}")
         print(f"| {label} | " + " | ".join(cells) + " |")
 
@@ -160,6 +173,11 @@ def main() -> int:
     report = evaluate(gaipat, args.work / "geval", max_prior_s=1.0)
     print(f"(evaluation: {time.perf_counter() - t1:.1f} s)")
     results_tables(report)
+    print("\n## Results with σ and gaps chosen inside each training fold (nested); t_prior 0 / 0.49 / 1 s")
+    t1 = time.perf_counter()
+    nested = evaluate(gaipat, args.work / "geval-nested", max_prior_s=1.0, nested=True)
+    print(f"(evaluation, both: {time.perf_counter() - t1:.1f} s)")
+    results_tables(nested, nested=True)
     print("\n## Generalisation: t_prior 0 / 0.49 / 1 s")
     generalisation(gaipat, sim, args.work, report)
     print(f"\n(all: {time.perf_counter() - t0:.0f} s)")
