@@ -21,7 +21,7 @@ from predictor.errors import EvaluationError, PredictorError
 from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
-from predictor.plots import paper_points, plot_accuracy, plot_profiles
+from predictor.plots import paper_points, plot_accuracy, plot_profiles, plot_reliability
 from predictor.protocols import PROTOCOLS
 from predictor.rows import build_rows
 from predictor.series import GAP_FILLS
@@ -203,6 +203,7 @@ def _run(
     report["timing_s"]["evaluate"] = round(time.perf_counter() - t0 - load_s, 3)
     out.mkdir(parents=True, exist_ok=True)
     plot_accuracy(report, out, paper_points())
+    plot_reliability(report, out)
     plot_profiles(examples, _labels(dataset), params.rate_hz, out)
     return report
 

@@ -68,6 +68,39 @@ def plot_accuracy(report: dict[str, Any], out: Path, paper: dict[str, list[list[
     return paths
 
 
+def plot_reliability(report: dict[str, Any], out: Path) -> list[Path]:
+    """One reliability diagram per protocol: the learned models' confidence in their predicted
+    candidate against how often it is right (t_prior = 0, held out), pick and place."""
+    paths = []
+    for protocol, by_action in report["protocols"].items():
+        if not any("calibration" in block for block in by_action.values()):
+            continue
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+        for ax, action in zip(axes, ("pick", "place"), strict=True):
+            ax.plot([0, 1], [0, 1], color="grey", ls=":", label="calibrated")
+            for i, (name, cal) in enumerate(by_action.get(action, {}).get("calibration", {}).items()):
+                pts = cal["reliability"]
+                ax.plot(
+                    [b["confidence"] for b in pts],
+                    [b["accuracy"] for b in pts],
+                    "o-",
+                    color=f"C{i}",
+                    label=f"{name}: ECE {cal['ece']:.3f}, Brier {cal['brier']:.3f}",
+                )
+            ax.set(
+                title=f"{protocol}: {action}", xlabel="confidence in the prediction", xlim=(0, 1), ylim=(0, 1)
+            )
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="upper left")
+        axes[0].set_ylabel("accuracy")
+        fig.tight_layout()
+        path = out / f"reliability_{protocol}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
 def plot_profiles(
     examples: dict[str, dict[int, Any]],
     labels: dict[str, dict[int, tuple[list[str], int]]],

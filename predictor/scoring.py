@@ -56,6 +56,25 @@ class EpisodeGrid:
     def correct(self, row_scores: FloatArray) -> NDArray[np.bool_]:
         return self.predict(row_scores) == self.label_pos
 
+    def confidence(self, row_probabilities: FloatArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per episode, from the candidates' P(chosen): the predicted candidate's probability once
+        the episode's probabilities are normalised to sum to 1 (uniform when they are all 0), and
+        the multi-class Brier score ``sum_i (q_i - y_i)^2`` (y all 0 when the target is no
+        candidate)."""
+        p = np.clip(np.nan_to_num(row_probabilities, nan=0.0), 0.0, None)
+        valid = self.index >= 0
+        padded = np.where(valid, p[np.maximum(self.index, 0)], 0.0)
+        total = padded.sum(axis=1, keepdims=True)
+        n = valid.sum(axis=1, keepdims=True)
+        q = np.where(total > 0, padded / np.where(total > 0, total, 1.0), valid / n)
+        pred = self.predict(row_probabilities)
+        conf = q[np.arange(len(q)), pred]
+        onehot = np.zeros_like(q)
+        hit = self.label_pos >= 0
+        onehot[np.flatnonzero(hit), self.label_pos[hit]] = 1.0
+        brier = (np.where(valid, q - onehot, 0.0) ** 2).sum(axis=1)
+        return np.asarray(conf, dtype=np.float64), np.asarray(brier, dtype=np.float64)
+
 
 def _chosen(y: NDArray[np.int64]) -> int:
     hit = np.flatnonzero(y)

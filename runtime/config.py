@@ -327,7 +327,7 @@ class HandleRole(ReplayCheck, Supervision):
 
 @dataclass(frozen=True)
 class ParticipantRole(Supervision):
-    profile: str = field(default="default", metadata=doc("behaviour profile name or YAML path"))
+    profile: str = field(default="default", metadata=doc("behaviour profile: default, people or a YAML path"))
     seed: int = field(default=0, metadata=doc("seed of this person's drawn traits", ge=0, le=2**63 - 1))
     eye_position_mm: Vec3 = field(
         default=(442.8, 300.0, 650.0),

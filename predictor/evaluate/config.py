@@ -72,6 +72,8 @@ class SweepResult:
     restriction: Restriction | None = None
     #: With a ``feature_grid``: per fold, what each model's inner cross-validation chose.
     selections: list[dict[str, Any]] = field(default_factory=list)
+    #: Per learned model, each episode's (confidence, Brier score) at t_prior = 0, held out.
+    calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = field(default_factory=dict)
 
 
 @dataclass

@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -35,6 +35,7 @@ class _FoldOutcome:
     fit_s: float
     score_s: float
     selection: Selection | None = None
+    calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -73,9 +74,21 @@ def _fold(
             checks = sorted({round(t * config.features.rate_hz) for t in RESTRICTION_CHECK_S})
             restriction = Restriction.empty([s for s in checks if s < n_shifts])
         examples: dict[int, NDArray[np.float64]] = {}
-        correct, obj = score_sweep(rows, test_rows, models, n_shifts, config.seed, examples, restriction)
+        calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        correct, obj = score_sweep(
+            rows, test_rows, models, n_shifts, config.seed, examples, restriction, calibration
+        )
     return _FoldOutcome(
-        test_eps, test_rows, correct, obj, examples, restriction, t1 - t0, time.perf_counter() - t1, selection
+        test_eps,
+        test_rows,
+        correct,
+        obj,
+        examples,
+        restriction,
+        t1 - t0,
+        time.perf_counter() - t1,
+        selection,
+        calibration,
     )
 
 
@@ -145,8 +158,12 @@ def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> Sw
     correct = {n: np.zeros((n_shifts, n_eps), dtype=bool) for n in config.models}
     result = SweepResult(correct, np.zeros(len(rows.y), dtype=bool))
     for fold in outcomes:
+        order = np.sort(fold.test_eps)
         for name, c in fold.correct.items():
-            correct[name][:, np.sort(fold.test_eps)] = c
+            correct[name][:, order] = c
+        for name, (conf, brier) in fold.calibration.items():
+            both = result.calibration.setdefault(name, (np.full(n_eps, np.nan), np.full(n_eps, np.nan)))
+            both[0][order], both[1][order] = conf, brier
         result.object_correct[fold.test_rows] = fold.object_correct
         result.examples.update(fold.examples)
         result.fit_s += fold.fit_s

@@ -12,6 +12,56 @@ from predictor.evaluate.config import SweepResult
 from predictor.evaluate.select import GAP_GRID, INNER_FOLDS, SIGMA_GRID_MM
 from predictor.rows import RowSet
 
+#: Reliability bins of the confidence in the predicted candidate.
+CALIBRATION_BINS = 10
+#: Anticipation: the earliest t_prior at which accuracy falls below each of these.
+ANTICIPATION_LEVELS = (0.8, 0.6)
+
+
+def calibration(confidence: np.ndarray, brier: np.ndarray, correct: np.ndarray) -> dict[str, Any]:
+    """Held-out calibration at t_prior = 0: the mean multi-class Brier score, the expected
+    calibration error of the confidence in the predicted candidate (equal-width bins, weighted by
+    their episodes) and the reliability diagram's points, from each episode's confidence, Brier
+    score and whether its prediction was right."""
+    keep = np.isfinite(confidence)
+    conf, b = confidence[keep], brier[keep]
+    right = np.asarray(correct[keep], dtype=float)
+    edges = np.linspace(0.0, 1.0, CALIBRATION_BINS + 1)
+    which = np.clip(np.digitize(conf, edges[1:-1]), 0, CALIBRATION_BINS - 1)
+    bins = []
+    ece = 0.0
+    for k in range(CALIBRATION_BINS):
+        m = which == k
+        if not m.any():
+            continue
+        c, a = float(conf[m].mean()), float(right[m].mean())
+        ece += m.sum() / len(conf) * abs(c - a)
+        bins.append(
+            {
+                "from": float(edges[k]),
+                "to": float(edges[k + 1]),
+                "confidence": c,
+                "accuracy": a,
+                "n": int(m.sum()),
+            }
+        )
+    return {
+        "brier": round(float(b.mean()), 6) if len(b) else None,
+        "ece": round(ece, 6) if len(b) else None,
+        "mean_confidence": round(float(conf.mean()), 6) if len(conf) else None,
+        "reliability": bins,
+        "n_episodes": len(conf),
+    }
+
+
+def anticipation(curve: list[float | None], t_prior_s: list[float]) -> dict[str, float | None]:
+    """For each level, the earliest t_prior whose accuracy is below it (None: never in the sweep)."""
+    out: dict[str, float | None] = {}
+    for level in ANTICIPATION_LEVELS:
+        t = next((t for t, a in zip(t_prior_s, curve, strict=False) if a is not None and a < level), None)
+        out[f"below_{round(100 * level)}"] = t
+    return out
+
 
 def action_report(
     rows: RowSet, result: SweepResult, rate_hz: float, dataset: Dataset | None = None
@@ -51,6 +101,18 @@ def action_report(
         "svm_restriction": (
             result.restriction.report(rate_hz) if result.restriction is not None else {"enabled": False}
         ),
+    }
+    if result.calibration:
+        report["calibration"] = {
+            name: calibration(conf, brier, result.correct[name][0])
+            for name, (conf, brier) in result.calibration.items()
+        }
+    report["anticipation_s"] = {
+        name: anticipation(report["accuracy"][name], report["t_prior_s"]) for name in result.correct
+    }
+    report["low_chance"]["anticipation_s"] = {
+        name: anticipation(curve, report["t_prior_s"])
+        for name, curve in report["low_chance"]["accuracy"].items()
     }
     if result.selections:
         report["feature_selection"] = {

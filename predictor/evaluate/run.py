@@ -124,10 +124,19 @@ def evaluate_saved(
                 fitted[name] = make_model(name, action, config.features).fit(rows.X(0), rows.y)
         t0 = time.perf_counter()
         result_examples: dict[int, NDArray[np.float64]] = {}
+        calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         correct, obj = score_sweep(
-            rows, np.arange(len(rows.y)), fitted, config.max_shift + 1, config.seed, result_examples
+            rows,
+            np.arange(len(rows.y)),
+            fitted,
+            config.max_shift + 1,
+            config.seed,
+            result_examples,
+            calibration=calibration,
         )
-        result = SweepResult(correct, obj, 0.0, time.perf_counter() - t0, result_examples)
+        result = SweepResult(
+            correct, obj, 0.0, time.perf_counter() - t0, result_examples, calibration=calibration
+        )
         out[action] = action_report(rows, result, config.features.rate_hz, dataset)
         examples[action] = result_examples
     return out, examples

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from predictor.dataset import Action
 from predictor.evaluate.config import BATCH_FLOATS, N_EXAMPLES, EvalConfig, Restriction
-from predictor.models import FeatureParams, fit_model, single_openmp
+from predictor.models import LEARNED, FeatureParams, fit_model, single_openmp
 from predictor.rows import RowSet
 from predictor.scoring import EpisodeGrid, SweepScorer
 
@@ -42,6 +42,7 @@ def score_sweep(
     seed: int = 0,
     examples: dict[int, NDArray[np.float64]] | None = None,
     restriction: Restriction | None = None,
+    calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] | None = None,
 ) -> tuple[dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
     """Correct predictions per model and shift for the test episodes, and the SVM's per-object
     chosen/not-chosen correctness at shift 0 (threshold P = 0.5). Shifts are scored in batches so
@@ -49,7 +50,10 @@ def score_sweep(
 
     With ``restriction`` (and an SVM), the SVM scores only the valid candidates (:attr:`RowSet.valid`)
     at shifts > 0, the others get P = 0; shift 0 is scored in full (the exact model), and at
-    ``restriction.shifts`` the SVM is also scored in full to count what the restriction changes."""
+    ``restriction.shifts`` the SVM is also scored in full to count what the restriction changes.
+
+    ``calibration``: filled with, per learned model, each test episode's confidence in its
+    prediction and its Brier score at t_prior = 0 (:meth:`EpisodeGrid.confidence`)."""
     grid = EpisodeGrid.of(rows.episode[test_rows], rows.y[test_rows], seed)
     scorer = SweepScorer(rows, test_rows, models)
     restricted = restriction is not None and "svm" in models
@@ -83,6 +87,8 @@ def score_sweep(
                         examples[e][shift] = s_k[masks[e]]
             if shifts[0] == 0 and name == "svm":
                 object_correct = (s_all[:n] >= 0.5) == (rows.y[test_rows] == 1)
+            if shifts[0] == 0 and calibration is not None and name in LEARNED:
+                calibration[name] = grid.confidence(s_all[:n])
     if restriction is not None and valid is not None:
         _check_restriction(scorer, grid, valid, restriction)
     return correct, object_correct

@@ -48,8 +48,17 @@ def test_report_shape_and_plots(study: Path, tmp_path: Path) -> None:
     assert {p.name for p in tmp_path.glob("*.png")} == {
         "accuracy_kfold5.png",
         "accuracy_participant.png",
+        "reliability_kfold5.png",
+        "reliability_participant.png",
         "profiles.png",
     }
+    for by_action in report["protocols"].values():
+        for block in by_action.values():
+            assert set(block["calibration"]) == {"svm", "boost"}
+            for cal in block["calibration"].values():
+                assert 0 <= cal["brier"] <= 2 and 0 <= cal["ece"] <= 1
+                assert sum(b["n"] for b in cal["reliability"]) == cal["n_episodes"] == block["n_episodes"]
+            assert set(block["anticipation_s"]) == MODELS
 
 
 def test_saved_model_protocol(study: Path, tmp_path: Path) -> None:
@@ -125,10 +134,23 @@ def test_jobs_change_the_speed_not_the_numbers(study: Path, tmp_path: Path) -> N
 
 
 def without_timing(protocols: dict) -> dict:  # type: ignore[type-arg]
+    """The report without its timings and its calibration (probabilities, compared to float32
+    precision by :func:`calibration_of`)."""
+    drop = ("timing_s", "calibration")
     return {
-        p: {a: {k: v for k, v in block.items() if k != "timing_s"} for a, block in by_action.items()}
+        p: {a: {k: v for k, v in block.items() if k not in drop} for a, block in by_action.items()}
         for p, by_action in protocols.items()
     }
+
+
+def calibration_of(protocols: dict) -> list[float]:  # type: ignore[type-arg]
+    return [
+        cal[k]
+        for by_action in protocols.values()
+        for block in by_action.values()
+        for cal in block["calibration"].values()
+        for k in ("brier", "ece", "mean_confidence")
+    ]
 
 
 def test_folds_in_worker_processes_give_the_in_process_numbers(
@@ -146,6 +168,7 @@ def test_folds_in_worker_processes_give_the_in_process_numbers(
         "26 folds in 2 worker processes"  # (5 + 3) x 2 actions + 5 x 2 for the zero fill
     ]
     assert without_timing(pooled.protocols) == without_timing(one.protocols)
+    np.testing.assert_allclose(calibration_of(pooled.protocols), calibration_of(one.protocols), atol=1e-5)
     assert pooled.gap_fill_comparison == one.gap_fill_comparison
     # the profiles' scores come from float32 features, summed in another order when BLAS has one
     # thread per worker: equal to float32 precision (5e-8 apart measured), their argmax the same
