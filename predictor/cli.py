@@ -22,6 +22,7 @@ from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles, plot_reliability
+from predictor.progress import stage
 from predictor.protocols import PROTOCOLS
 from predictor.rows import build_rows
 from predictor.series import GAP_FILLS
@@ -76,13 +77,15 @@ def train_main(
             resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, resolve_gap_fill(gap_fill, dataset)
         )
         fitted: dict[str, dict[str, Any]] = {}
+        bar = stage("fitting", len(ACTIONS) * len(models))
         with single_openmp():
             for action in ACTIONS:
                 rows = build_rows(dataset, action, params.window, 0)
                 fit = rows.trainable(np.arange(len(rows.y)))
-                fitted[action] = {
-                    m: make_model(m, action, params, seed).fit(rows.X(0, fit), rows.y[fit]) for m in models
-                }
+                fitted[action] = {}
+                for m in models:
+                    fitted[action][m] = make_model(m, action, params, seed).fit(rows.X(0, fit), rows.y[fit])
+                    bar.advance()
         manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
     except (PredictorError, RecordingError, ValueError) as err:
         log.error("train: %s", err)

@@ -42,23 +42,27 @@ def cmd_stats(args: argparse.Namespace) -> int:
 
 def cmd_train(args: argparse.Namespace) -> int:
     from predictor.cli import train_main
+    from predictor.progress import reporting
 
-    return train_main(args.recordings, args.out, **feature_options(args))
+    with reporting("train"):
+        return train_main(args.recordings, args.out, **feature_options(args))
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from predictor.cli import evaluate_main
+    from predictor.progress import reporting
 
-    return evaluate_main(
-        args.recordings,
-        args.out,
-        args.protocol,
-        args.model,
-        max_prior_s=args.max_prior_s,
-        compare_gaps=args.compare_gaps,
-        nested=args.nested,
-        **feature_options(args),
-    )
+    with reporting("evaluate"):
+        return evaluate_main(
+            args.recordings,
+            args.out,
+            args.protocol,
+            args.model,
+            max_prior_s=args.max_prior_s,
+            compare_gaps=args.compare_gaps,
+            nested=args.nested,
+            **feature_options(args),
+        )
 
 
 def cmd_report(args: argparse.Namespace) -> int:

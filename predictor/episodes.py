@@ -15,6 +15,7 @@ from predictor.candidates import BlockCopyRules, PickContext, PlaceContext, Rule
 from predictor.dataset import DEFAULT_RATE_HZ, Action, Dataset, Episode, TrialSeries, _Streams, load_trial
 from predictor.errors import DatasetError
 from predictor.gaipat_rules import GaipatRules
+from predictor.progress import stage
 from predictor.workers import worker_count
 from runtime.messages import GameEvent, GameState
 from runtime.recording import find_recordings
@@ -167,11 +168,19 @@ def _load_all(
 ) -> list[Loaded]:
     """Decoding recordings is the slow part of loading: worker processes share it."""
     workers = min(worker_count(n_jobs), len(files))
+    bar = stage(f"loading {len(files)} recordings", len(files))
+    out: list[Loaded] = []
     if len(files) < PARALLEL_FROM or workers == 1:
-        return [_load_one(f, rate_hz, rules, include_practice) for f in files]
+        for f in files:
+            out.append(_load_one(f, rate_hz, rules, include_practice))
+            bar.advance()
+        return out
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         n = len(files)
-        return list(pool.map(_load_one, files, [rate_hz] * n, [rules] * n, [include_practice] * n))
+        for loaded in pool.map(_load_one, files, [rate_hz] * n, [rules] * n, [include_practice] * n):
+            out.append(loaded)
+            bar.advance()
+    return out
 
 
 def load_dataset(

@@ -17,6 +17,7 @@ from predictor.dataset import Dataset
 from predictor.evaluate.config import RESTRICTION_CHECK_S, EvalConfig, Restriction, SweepResult
 from predictor.evaluate.select import INNER_FOLDS, Selection, select_features
 from predictor.evaluate.sweep import fit_models, score_sweep
+from predictor.progress import stage
 from predictor.protocols import Split, splits
 from predictor.rows import RowSet
 from predictor.workers import worker_count
@@ -145,12 +146,20 @@ def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
     parallel = (
         config.n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= config.parallel_min_rows
     )
+    bar = stage(f"{len(jobs)} folds", len(jobs))
+    out: list[_FoldOutcome] = []
     if not parallel:
-        return [_fold(*job, one_thread=False) for job in jobs]
+        for job in jobs:
+            out.append(_fold(*job, one_thread=False))
+            bar.advance()
+        return out
     workers = min(worker_count(config.n_jobs), len(jobs))
     log.info("%d folds in %d worker processes", len(jobs), workers)
-    pool = Parallel(n_jobs=workers, backend="loky", batch_size=1)
-    return list(pool(delayed(_fold)(*job, one_thread=True) for job in jobs))
+    pool = Parallel(n_jobs=workers, backend="loky", batch_size=1, return_as="generator")
+    for outcome in pool(delayed(_fold)(*job, one_thread=True) for job in jobs):
+        out.append(outcome)
+        bar.advance()
+    return out
 
 
 def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> SweepResult:
