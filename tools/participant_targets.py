@@ -54,10 +54,12 @@ def stats(paths: list[Path]) -> dict[str, Any]:
 def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, str, str, str]]:
     from predictor.cli import evaluate_main
 
-    out = work / "eval-kfold5"
-    if evaluate_main([study], out, "kfold5", max_prior_s=3.0, compare_gaps=False) != 0:
+    out = work / "eval"
+    done = (out / "report.json").is_file()
+    if not done and evaluate_main([study], out, "both", max_prior_s=4.0, compare_gaps=False) != 0:
         raise SystemExit("evaluate failed")
-    report = json.loads((out / "report.json").read_text())["protocols"]["kfold5"]
+    full = json.loads((out / "report.json").read_text())
+    report = full["protocols"]["kfold5"]
     curves = PAPER["accuracy_vs_t_prior"] if PAPER else PAPER_CURVES
     rows: list[tuple[str, str, str, str]] = []
 
@@ -112,6 +114,42 @@ def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, st
     return rows
 
 
+AT_S = (0.0, 0.5, 1.0, 1.5, 3.0)
+MODELS = ("svm", "boost", "nearest", "dwell", "nearest_valid", "dwell_valid")
+
+
+def accuracy_table(work: Path) -> None:
+    """docs/predictor.md's table: every model, both protocols, all episodes and the low-chance ones."""
+    full = json.loads((work / "eval" / "report.json").read_text())["protocols"]
+    print(
+        "\n| action | model | episodes | kfold5: " + " / ".join(f"{t:g} s" for t in AT_S) + " | participant |"
+    )
+    print("| --- | --- | --- | --- | --- |")
+    for action in ("pick", "place"):
+        for model in MODELS:
+            for low in (False, True):
+                cells = []
+                for protocol in ("kfold5", "participant"):
+                    b = full[protocol][action]
+                    curve = (b["low_chance"] if low else b)["accuracy"][model]
+                    cells.append(" / ".join(f"{100 * curve[round(t * RATE_HZ)]:.1f}" for t in AT_S))
+                n = full["kfold5"][action]["low_chance" if low else "n_episodes"]
+                n = n["n_episodes"] if low else n
+                which = "low-chance" if low else "all"
+                print(f"| {action} | {model} | {which} ({n}) | {cells[0]} | {cells[1]} |")
+    for action in ("pick", "place"):
+        b = full["kfold5"][action]
+        left = [b["n_not_yet_known"][round(t * RATE_HZ)] for t in AT_S]
+        cal = {m: (c["brier"], c["ece"]) for m, c in b.get("calibration", {}).items()}
+        low_chance = 100 * b["low_chance"]["chance"]
+        print(
+            f"\n{action}: chance {100 * b['chance']:.1f} % (low-chance {low_chance:.1f} %);"
+            f" windows not yet known (before the pick) at {', '.join(f'{t:g}' for t in AT_S)} s: {left};"
+            f" target not a candidate: {b['n_target_not_candidate']}; calibration (Brier, ECE) {cal};"
+            f" anticipation {b['anticipation_s']}"
+        )
+
+
 def _setup_of(participant_dir: Path) -> str | None:
     from runtime.recording import find_recordings, read_session_metadata
 
@@ -154,6 +192,7 @@ def main() -> int:
     print("| --- | --- | --- | --- |")
     for row in rows:
         print("| " + " | ".join(row) + " |")
+    accuracy_table(work)
     return 0
 
 
