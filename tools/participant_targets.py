@@ -2,12 +2,17 @@
 
     .venv/bin/python tools/participant_targets.py [--config configs/study-people.yaml]
                                                   [--work DIR] [--gaipat DIR]
+                                                  [--trait NAME=VALUE ...] [--quick]
 
 Simulates the paper's 16 x 3 study (seed 0) with the config's participant profile into ``--work``
 (unless it is there already), evaluates it exactly as the paper does (5-fold CV over episodes,
 the paper's SVM, its low-chance subsets), measures it with ``blockcopy stats``, and prints every
 target beside the paper's figure (or, for the two gaze-at-the-grasp shares, GAIPAT's per setup,
 from the imported subset in ``--work``). About 4 minutes on 2 cores for a new profile.
+
+``--trait NAME=VALUE`` sets a trait for everyone on top of the config's profile (a profile that
+``extends`` it is written into the work directory), for fitting; ``--quick`` evaluates only the
+paper's protocol, to 3 s, without GAIPAT (about 2 minutes).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ PAPER_CURVES = {
 PAPER_PER_OBJECT = {"pick": 0.896, "place": 0.983}
 PAPER_TIMING = {"pick": (3.61, 1.36), "place": (4.65, 1.34)}
 RATE_HZ = 75.0
+QUICK = False
 
 
 def blockcopy(*args: str) -> None:
@@ -56,7 +62,8 @@ def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, st
 
     out = work / "eval"
     done = (out / "report.json").is_file()
-    if not done and evaluate_main([study], out, "both", max_prior_s=4.0, compare_gaps=False) != 0:
+    protocol, max_prior_s = ("kfold5", 3.0) if QUICK else ("both", 4.0)
+    if not done and evaluate_main([study], out, protocol, max_prior_s=max_prior_s, compare_gaps=False) != 0:
         raise SystemExit("evaluate failed")
     full = json.loads((out / "report.json").read_text())
     report = full["protocols"]["kfold5"]
@@ -164,9 +171,15 @@ def main() -> int:
     parser.add_argument("--config", type=Path, default=REPO / "configs" / "study-people.yaml")
     parser.add_argument("--work", type=Path, default=Path("/tmp/participant-targets"))
     parser.add_argument("--gaipat", type=Path, default=REPO.parent / "shared" / "data" / "gaipat")
+    parser.add_argument("--trait", action="append", default=[], help="NAME=VALUE on top of the profile")
+    parser.add_argument("--quick", action="store_true", help="kfold5 to 3 s only, no GAIPAT")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    work = args.work / args.config.stem
+    global QUICK
+    QUICK = args.quick
+    work = args.work / (args.config.stem + "".join(f"+{t}" for t in sorted(args.trait)))
+    if args.trait:
+        args.config = with_traits(args.config, args.trait, work)
     study = work / "study"
     if not study.is_dir():
         blockcopy(
@@ -183,7 +196,7 @@ def main() -> int:
             str(args.config),
         )
     gaipat: Path | None = None
-    if args.gaipat.is_dir():
+    if args.gaipat.is_dir() and not QUICK:
         gaipat = args.work / "gaipat"
         if not gaipat.is_dir():
             blockcopy("import", "gaipat", str(args.gaipat), "--out", str(gaipat))
@@ -192,8 +205,33 @@ def main() -> int:
     print("| --- | --- | --- | --- |")
     for row in rows:
         print("| " + " | ".join(row) + " |")
-    accuracy_table(work)
+    if not QUICK:
+        accuracy_table(work)
     return 0
+
+
+def with_traits(config: Path, traits: list[str], work: Path) -> Path:
+    """A copy of ``config`` whose participant profile extends its own with ``traits`` set."""
+    import yaml
+
+    from devices.participant.population import PROFILES_DIR, TRAITS
+
+    data = yaml.safe_load(config.read_text())
+    base = data["roles"]["participant"].get("profile", "default")
+    base_path = PROFILES_DIR / f"{base}.yaml" if (PROFILES_DIR / f"{base}.yaml").is_file() else Path(base)
+    sections: dict[str, dict[str, float]] = {}
+    for item in traits:
+        name, _, value = item.partition("=")
+        if name not in TRAITS:
+            raise SystemExit(f"--trait {item}: unknown trait, expected one of {sorted(TRAITS)}")
+        sections.setdefault(TRAITS[name], {})[name] = float(value)
+    work.mkdir(parents=True, exist_ok=True)
+    profile = work / "profile.yaml"
+    profile.write_text(yaml.safe_dump({"extends": str(base_path.resolve()), **sections}))
+    data["roles"]["participant"]["profile"] = str(profile)
+    out = work / "config.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return out
 
 
 if __name__ == "__main__":
