@@ -102,8 +102,8 @@ class SessionSection:
     hang_timeout_s: float = field(
         default=1.0,
         metadata=doc(
-            "real seconds: a main loop silent this long (plus an allowance for load), or a stopped"
-            " process silent this long, is hung (docs/supervision.md)",
+            "real seconds: a stopped process silent this long, or a main loop silent 5x this long"
+            " (at least 5 s, plus an allowance for load), is hung (docs/supervision.md)",
             gt=0,
             le=3600,
         ),

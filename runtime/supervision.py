@@ -4,9 +4,15 @@ A heartbeat that arrives late is not enough: on a loaded machine a healthy role'
 seconds late while its main loop is fine. The launcher calls a role hung only on evidence:
 
 - **its main loop stopped**: the role itself reports (``RoleStatus.loop_age_ms``) that its main
-  loop has not checked in for longer than ``hang_timeout_s`` plus an allowance for the load the
-  machine shows (``LOAD_FACTOR`` times the worst scheduling lag recently seen by the launcher's own
-  loop or by the role's heartbeat thread, ``RoleStatus.beat_lag_ms``);
+  loop has not checked in for longer than :func:`loop_limit_s` (``LOOP_HANG_FACTOR`` times
+  ``hang_timeout_s``, at least ``LOOP_HANG_MIN_S``) plus an allowance for the load the machine
+  shows (``LOAD_FACTOR`` times the worst scheduling lag recently seen by the launcher's own loop or
+  by the role's heartbeat thread, ``RoleStatus.beat_lag_ms``). The heartbeat thread's lag does not
+  show how starved the main thread is: beside two busy loops a live eye tracker's main loop at
+  10x stood still for 1.56 s while its heartbeat thread woke within 7 ms, and was killed by the
+  old limit of ``hang_timeout_s`` + allowance (1.41 s). A stopped process is caught by its state
+  (below) within ``hang_timeout_s``, so the longer limit delays only a loop that hangs while its
+  heartbeat thread lives;
 - **it is stopped**: its heartbeat is silent for ``hang_timeout_s`` and the operating system says
   the process is stopped (SIGSTOP, a debugger): ``/proc/PID/stat`` state ``T`` or ``t``;
 - **it is silent and idle**: no heartbeat for ``silent_limit_s`` (plus the allowance) and, where
@@ -27,6 +33,16 @@ from runtime.messages import RoleStatus
 LOAD_FACTOR = 4.0
 #: A silent process that still uses CPU is called hung only after this long without a heartbeat.
 BUSY_SILENT_LIMIT_S = 30.0
+#: A main loop is hung when silent this many times ``hang_timeout_s`` (and at least LOOP_HANG_MIN_S).
+LOOP_HANG_FACTOR = 5.0
+LOOP_HANG_MIN_S = 5.0
+
+
+def loop_limit_s(hang_timeout_s: float) -> float:
+    """How long a main loop may stay silent, before the allowance for load, while its heartbeat runs."""
+    return max(LOOP_HANG_MIN_S, LOOP_HANG_FACTOR * hang_timeout_s)
+
+
 _PROC = Path("/proc")
 
 
@@ -79,7 +95,7 @@ class HangJudge:
         """The verdict on a role this launcher started (its pid is known)."""
         self.machine_lag.add(status.beat_lag_ms / 1000, now)
         allowance = self.allowance_s(status, now)
-        allowed_s = self.hang_timeout_s + allowance
+        allowed_s = loop_limit_s(self.hang_timeout_s) + allowance
         if status.loop_age_ms > 1000 * allowed_s:
             return (
                 f"main loop silent for {status.loop_age_ms} ms (allowed {allowed_s:.2f} s"

@@ -56,8 +56,13 @@ def test_a_silent_process_is_hung_only_after_the_silent_limit(child: subprocess.
 
 def test_the_loop_age_limit_grows_with_the_lag_the_machine_shows() -> None:
     quiet, busy = HangJudge(hang_timeout_s=1.0), HangJudge(hang_timeout_s=1.0)
-    assert quiet.local("fusion", status(loop_age_ms=1500), silent_s=0.2, pid=os.getpid(), now=0.0) is not None
-    busy.note_lag(0.5, now=0.0)  # the launcher's own loop woke 0.5 s late: allow 1 + 4 x 0.5 s
-    assert busy.local("fusion", status(loop_age_ms=2900), silent_s=0.2, pid=os.getpid(), now=0.0) is None
-    assert busy.local("fusion", status(loop_age_ms=3100), silent_s=0.2, pid=os.getpid(), now=0.0) is not None
-    assert busy.local("fusion", status(loop_age_ms=1500), silent_s=0.2, pid=os.getpid(), now=20.0) is not None
+    # a live eye tracker's loop stood still 1.56 s beside two busy loops, its heartbeat 7 ms late
+    assert quiet.local("eyetracker", status(1556, 7), silent_s=0.2, pid=os.getpid(), now=0.0) is None
+    assert quiet.local("fusion", status(loop_age_ms=5100), silent_s=0.2, pid=os.getpid(), now=0.0) is not None
+    busy.note_lag(0.5, now=0.0)  # the launcher's own loop woke 0.5 s late: allow 5 + 4 x 0.5 s
+    assert busy.local("fusion", status(loop_age_ms=6900), silent_s=0.2, pid=os.getpid(), now=0.0) is None
+    assert busy.local("fusion", status(loop_age_ms=7100), silent_s=0.2, pid=os.getpid(), now=0.0) is not None
+    assert busy.local("fusion", status(loop_age_ms=5100), silent_s=0.2, pid=os.getpid(), now=20.0) is not None
+    # a longer hang timeout scales the loop's limit
+    slow = HangJudge(hang_timeout_s=2.0)
+    assert slow.local("fusion", status(loop_age_ms=9900), silent_s=0.2, pid=os.getpid(), now=0.0) is None
