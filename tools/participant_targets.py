@@ -180,6 +180,7 @@ def main() -> int:
     work = args.work / (args.config.stem + "".join(f"+{t}" for t in sorted(args.trait)))
     if args.trait:
         args.config = with_traits(args.config, args.trait, work)
+    work = work / fingerprint(args.config)  # a changed profile or config is simulated anew
     study = work / "study"
     if not study.is_dir():
         blockcopy(
@@ -208,6 +209,21 @@ def main() -> int:
     if not QUICK:
         accuracy_table(work)
     return 0
+
+
+def fingerprint(config: Path) -> str:
+    """A short hash of the config and every profile it may draw on (bundled or its own)."""
+    import hashlib
+
+    import yaml
+
+    from devices.participant.population import PROFILES_DIR
+
+    h = hashlib.sha256(config.read_bytes())
+    profile = Path(str(yaml.safe_load(config.read_text())["roles"]["participant"].get("profile", "")))
+    for path in sorted(PROFILES_DIR.glob("*.yaml")) + ([profile] if profile.is_file() else []):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:10]
 
 
 def with_traits(config: Path, traits: list[str], work: Path) -> Path:
