@@ -61,13 +61,13 @@ def reading(recordings: Path) -> tuple[float, float]:
     file-order reader, and the mcap library's own file-order iteration."""
     from mcap.reader import make_reader
 
-    from predictor.dataset import _stream_topics
     from runtime.messages import MESSAGE_TYPES, SCHEMA_PREFIX, decode
-    from runtime.recording import find_recordings, read_messages
+    from runtime.recording import channel_topics, find_recordings, read_messages
 
     ours, library = [], []
+    wanted = ("/fusion/gaze", "/game/state", "/game/events")
     for path in find_recordings([recordings]):
-        topics = _stream_topics(path)
+        topics = [t for t in channel_topics(path) or [] if t.endswith(wanted)]
         t0 = time.perf_counter()
         n_ours = sum(1 for _ in read_messages(path, topics, log_time_order=False))
         t1 = time.perf_counter()
