@@ -60,12 +60,16 @@ def plot_accuracy(report: dict[str, Any], out: Path, paper: dict[str, list[list[
             ax.grid(alpha=0.3)
         axes[0].set_ylabel("accuracy")
         axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # outside: hides no curve
-        fig.tight_layout()
-        path = out / f"accuracy_{protocol}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save(fig, out / f"accuracy_{protocol}.png"))
     return paths
+
+
+def save(fig: Any, path: Path, dpi: int = 110) -> Path:
+    """Lay ``fig`` out, write it to ``path`` and close it."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def plot_reliability(report: dict[str, Any], out: Path) -> list[Path]:
@@ -93,11 +97,7 @@ def plot_reliability(report: dict[str, Any], out: Path) -> list[Path]:
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="upper left")
         axes[0].set_ylabel("accuracy")
-        fig.tight_layout()
-        path = out / f"reliability_{protocol}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save(fig, out / f"reliability_{protocol}.png"))
     return paths
 
 
@@ -134,8 +134,4 @@ def plot_profiles(
             ylim=(-0.02, 1.02),
         )
         ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    path = out / "profiles.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, out / "profiles.png")

@@ -41,6 +41,8 @@ def write_plots(m: Measures, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from predictor.plots import save
+
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, values, unit in (
@@ -59,8 +61,5 @@ def write_plots(m: Measures, out: Path) -> list[Path]:
         ax.set_ylabel("count")
         ax.set_title(name.replace("_", " "))
         ax.legend()
-        path = out / f"{name}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        written.append(path)
+        written.append(save(fig, out / f"{name}.png", dpi=100))
     return written
