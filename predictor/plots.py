@@ -54,7 +54,7 @@ def plot_accuracy(report: dict[str, Any], out: Path, paper: dict[str, list[list[
             ax.set(
                 title=f"{protocol}: {action} ({block['n_episodes']} episodes)",
                 xlabel="t_prior (s)",
-                xlim=(t.max() if len(t) else 1, 0),
+                xlim=(t.max() if len(t) and t.max() > 0 else 1, 0),
                 ylim=(0, 1.02),
             )
             ax.grid(alpha=0.3)
