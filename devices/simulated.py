@@ -466,7 +466,9 @@ class SimulatedEyeTracker:
     ) -> tuple[Vec3 | None, Vec3 | None, bool, float | None]:
         """``(origin_mm, direction, valid, pupil_mm)`` in the tracker frame, given the true body pose."""
         noise = self._noise_rng.normal(0.0, self.faults.noise_deg_rms / math.sqrt(2), size=2)
-        fast = bool(self._moving_fast(np.asarray(pose.translation)[None, :], np.array([t_ns]))[0])
+        fast = self.faults.reach_loss_speed_mm_s > 0 and bool(
+            self._moving_fast(np.asarray(pose.translation)[None, :], np.array([t_ns]))[0]
+        )
         if not self.valid_at(t_ns) or fast:
             return None, None, False, None
         eye_mm = self.eye_mm(t_ns)
@@ -474,7 +476,9 @@ class SimulatedEyeTracker:
         eye_m = self.screen.to_world_m(eye_mm)
         target_m = self.screen.to_world_m(np.array([gx, gy, 0.0]))
         d = (target_m - eye_m) / np.linalg.norm(target_m - eye_m)
-        ox, oy = self.offsets_many(np.array([[gx, gy]]), np.array([t_ns]))[0]
+        ox, oy = self.offset_deg  # plain, unless the offset varies over the screen or in time
+        if self._gradient is not None or self._drift is not None:
+            ox, oy = self.offsets_many(np.array([[gx, gy]]), np.array([t_ns]))[0]
         d = _deflect(d, self.screen.x_axis, ox + noise[0], oy + noise[1])
         origin_mm, direction = self.robot.ray_to_tracker(pose, eye_m, d)
         pupil_mm = 3.5 + 0.3 * math.sin(2 * math.pi * 0.05 * t_ns / 1e9 + self._pupil_phase)
