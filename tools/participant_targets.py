@@ -26,20 +26,24 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
-PAPER = (
-    json.loads((REPO.parent / "shared" / "reference" / "paper_numbers.json").read_text())
-    if (REPO.parent / "shared" / "reference" / "paper_numbers.json").is_file()
-    else None
-)
-#: The paper's low-chance accuracies (Results), used when ../shared is absent.
-PAPER_CURVES = {
-    "pick": [[0.0, 0.8794], [0.5, 0.7236], [1.0, 0.5807]],
-    "place": [[0.0, 0.9325], [1.5, 0.8006], [3.0, 0.6399]],
+#: The paper's figures (../shared/reference/paper_numbers.json, the same keys), for a clone without it.
+PAPER_FALLBACK: dict[str, Any] = {
+    "accuracy_vs_t_prior": {
+        "pick": [[0.0, 0.8794], [0.5, 0.7236], [1.0, 0.5807]],
+        "place": [[0.0, 0.9325], [1.5, 0.8006], [3.0, 0.6399]],
+    },
+    "per_object_accuracy": {"pick": 0.896, "place": 0.983},
+    "timing_s": {"pick": {"mean": 3.61, "sd": 1.36}, "place": {"mean": 4.65, "sd": 1.34}},
 }
-PAPER_PER_OBJECT = {"pick": 0.896, "place": 0.983}
-PAPER_TIMING = {"pick": (3.61, 1.36), "place": (4.65, 1.34)}
+
+
+def paper_figures() -> dict[str, Any]:
+    from predictor.plots import PAPER_NUMBERS
+
+    return json.loads(PAPER_NUMBERS.read_text()) if PAPER_NUMBERS.is_file() else PAPER_FALLBACK
+
+
 RATE_HZ = 75.0
-QUICK = False
 
 
 def blockcopy(*args: str) -> None:
@@ -57,17 +61,18 @@ def stats(paths: list[Path]) -> dict[str, Any]:
     return summarise(measure(paths))
 
 
-def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, str, str, str]]:
+def rows_for(study: Path, gaipat: Path | None, work: Path, quick: bool) -> list[tuple[str, str, str, str]]:
     from predictor.cli import evaluate_main
 
     out = work / "eval"
     done = (out / "report.json").is_file()
-    protocol, max_prior_s = ("kfold5", 3.0) if QUICK else ("both", 4.0)
+    protocol, max_prior_s = ("kfold5", 3.0) if quick else ("both", 4.0)
     if not done and evaluate_main([study], out, protocol, max_prior_s=max_prior_s, compare_gaps=False) != 0:
         raise SystemExit("evaluate failed")
     full = json.loads((out / "report.json").read_text())
     report = full["protocols"]["kfold5"]
-    curves = PAPER["accuracy_vs_t_prior"] if PAPER else PAPER_CURVES
+    reference = paper_figures()
+    curves = reference["accuracy_vs_t_prior"]
     rows: list[tuple[str, str, str, str]] = []
 
     def add(name: str, ours: float, target: float, unit: str = "%") -> None:
@@ -79,10 +84,10 @@ def rows_for(study: Path, gaipat: Path | None, work: Path) -> list[tuple[str, st
         for t_s, paper in curves[action]:
             add(f"{action} SVM, low-chance, t_prior {t_s:g} s", at(report[action], "svm", t_s), paper)
     for action in ("pick", "place"):
-        per_object = PAPER["per_object_accuracy"][action] if PAPER else PAPER_PER_OBJECT[action]
+        per_object = reference["per_object_accuracy"][action]
         add(f"{action} per-object accuracy", report[action]["per_object_accuracy"], per_object)
     s = stats([study])
-    timing = PAPER["timing_s"] if PAPER else {a: {"mean": m, "sd": d} for a, (m, d) in PAPER_TIMING.items()}
+    timing = reference["timing_s"]
     for action in ("pick", "place"):
         add(f"{action} episode mean (s)", s[f"{action}_s"]["mean"], timing[action]["mean"], "s")
         add(f"{action} episode SD (s)", s[f"{action}_s"]["sd"], timing[action]["sd"], "s")
@@ -140,8 +145,8 @@ def accuracy_table(work: Path) -> None:
                     b = full[protocol][action]
                     curve = (b["low_chance"] if low else b)["accuracy"][model]
                     cells.append(" / ".join(f"{100 * curve[round(t * RATE_HZ)]:.1f}" for t in AT_S))
-                n = full["kfold5"][action]["low_chance" if low else "n_episodes"]
-                n = n["n_episodes"] if low else n
+                block = full["kfold5"][action]
+                n = (block["low_chance"] if low else block)["n_episodes"]
                 which = "low-chance" if low else "all"
                 print(f"| {action} | {model} | {which} ({n}) | {cells[0]} | {cells[1]} |")
     for action in ("pick", "place"):
@@ -175,8 +180,6 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="kfold5 to 3 s only, no GAIPAT")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    global QUICK
-    QUICK = args.quick
     work = args.work / (args.config.stem + "".join(f"+{t}" for t in sorted(args.trait)))
     if args.trait:
         args.config = with_traits(args.config, args.trait, work)
@@ -197,16 +200,16 @@ def main() -> int:
             str(args.config),
         )
     gaipat: Path | None = None
-    if args.gaipat.is_dir() and not QUICK:
+    if args.gaipat.is_dir() and not args.quick:
         gaipat = args.work / "gaipat"
         if not gaipat.is_dir():
             blockcopy("import", "gaipat", str(args.gaipat), "--out", str(gaipat))
-    rows = rows_for(study, gaipat, work)
+    rows = rows_for(study, gaipat, work, args.quick)
     print(f"| target ({args.config.name}, 16 x 3, seed 0) | ours | paper / reference | difference |")
     print("| --- | --- | --- | --- |")
     for row in rows:
         print("| " + " | ".join(row) + " |")
-    if not QUICK:
+    if not args.quick:
         accuracy_table(work)
     return 0
 
