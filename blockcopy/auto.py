@@ -55,11 +55,12 @@ def resolve_auto_model(config: SessionConfig) -> SessionConfig:
 
 def train_auto_model(config: SessionConfig, model_dir: Path) -> None:
     from blockcopy.simulate.command import simulate_main
+    from blockcopy.simulate.plan import without_assistance
     from predictor.cli import train_main
 
     with tempfile.TemporaryDirectory() as tmp:
         config_file = Path(tmp) / "config.yaml"
-        study = replace(config, roles=replace(config.roles, predictor=None))  # no live roles in a batch
+        study = without_assistance(config)  # a study without live roles: no predictor, no assistance
         config_file.write_text(study.to_yaml())
         status = simulate_main(
             participants=AUTO_PARTICIPANTS,

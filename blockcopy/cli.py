@@ -59,6 +59,22 @@ def cmd_join(args: argparse.Namespace) -> int:
     return run(args.role, args.session_json)
 
 
+def cmd_assist_compare(args: argparse.Namespace) -> int:
+    from blockcopy.assistance import compare_main
+
+    policies = tuple(args.policies.split(","))
+    wrong = [p for p in policies if p not in ("off", "obey", "rebel", "random")]
+    if wrong or "off" not in policies:
+        print(
+            f"assist-compare: --policies {args.policies!r}: from off, obey, rebel, random, with off",
+            file=sys.stderr,
+        )
+        return 2
+    return compare_main(
+        args.participants, args.trials, args.seed, args.out, args.config, args.workers, policies
+    )
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from blockcopy.simulate.command import simulate_main
 
@@ -70,6 +86,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         config=args.config,
         practice=args.practice,
         workers=args.workers,
+        assist=args.assist,
     )
 
 
@@ -113,7 +130,24 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--config", type=Path, help="session config for screen, game and device settings")
     sim.add_argument("--practice", action="store_true", help="also simulate a practice trial each")
     sim.add_argument("--workers", type=int, help="processes (default: one per core)")
+    sim.add_argument(
+        "--assist",
+        choices=("off", "obey", "rebel", "random"),
+        help="every trial under this assistance policy (the predictor runs in each session)",
+    )
     sim.set_defaults(func=cmd_simulate)
+
+    cmp = sub.add_parser(
+        "assist-compare", help="the same simulated study under each assistance policy, compared (paired)"
+    )
+    cmp.add_argument("--participants", type=int, default=16)
+    cmp.add_argument("--trials", type=int, default=3)
+    cmp.add_argument("--seed", type=int, default=0)
+    cmp.add_argument("--out", type=Path, required=True)
+    cmp.add_argument("--config", type=Path, help="session config (its robot.assist settings are used)")
+    cmp.add_argument("--workers", type=int, help="processes (default: one per core)")
+    cmp.add_argument("--policies", default="off,obey,rebel,random", help="comma-separated, off included")
+    cmp.set_defaults(func=cmd_assist_compare)
 
     replay = sub.add_parser("replay", help="republish a recorded trial onto zenoh")
     replay.add_argument("file", type=Path)

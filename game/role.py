@@ -29,13 +29,15 @@ from game.errors import GameError
 from game.layout import Layout
 from game.pointer import PointerTracker
 from game.render import Renderer
-from game.runner import Input, TrialRunner, game_params
+from game.runner import Input, TrialRunner, actuator_params, game_params
 from runtime.bus import Bus, Inbox, Publisher
 from runtime.clock import SessionClock, Ticker
 from runtime.keys import (
+    ASSIST_COMMAND,
     FUSION_TIP,
     GAME_EVENTS,
     GAME_POINTER,
+    GAME_ROBOT,
     GAME_STATE,
     HANDLE_EVENTS,
     INTENT_PICK,
@@ -51,9 +53,15 @@ log = logging.getLogger(__name__)
 MAX_WAIT_S = 0.05
 
 
-def input_streams(with_predictions: bool) -> tuple[Stream[Any], ...]:
-    """What the game takes in: the tip and the handle, and the predictions it shows."""
-    return (FUSION_TIP, HANDLE_EVENTS, *((INTENT_PICK, INTENT_PLACE) if with_predictions else ()))
+def input_streams(with_predictions: bool, assisted: bool = False) -> tuple[Stream[Any], ...]:
+    """What the game takes in: the tip and the handle, the predictions it shows and, with an
+    actuated tip, the assistance role's commands."""
+    return (
+        FUSION_TIP,
+        HANDLE_EVENTS,
+        *((INTENT_PICK, INTENT_PLACE) if with_predictions else ()),
+        *((ASSIST_COMMAND,) if assisted else ()),
+    )
 
 
 def seconds_until(clock: SessionClock, t_ns: int) -> float:
@@ -68,7 +76,8 @@ class GameRole:
         self, ctx: RoleContext, bus: Bus, display: Display, runner: TrialRunner, states: Publisher[GameState]
     ) -> None:
         self.ctx, self.bus, self.display, self.runner, self.states = ctx, bus, display, runner, states
-        self.inbox: Inbox[Input] = bus.inbox(*input_streams(ctx.config.game.show_prediction))
+        assisted = runner.actuator is not None
+        self.inbox: Inbox[Input] = bus.inbox(*input_streams(ctx.config.game.show_prediction, assisted))
         self._detail = "idle"  # main has announced it
 
     def run(self) -> None:
@@ -77,7 +86,7 @@ class GameRole:
         while not ctx.stop.is_set():
             inputs = self.inbox.take(seconds_until(clock, ticker.next_ns))
             self.apply_controls()
-            self.runner.feed(inputs)
+            self.runner.feed(inputs, now_ns=clock.now_ns())
             if clock.now_ns() >= ticker.next_ns:
                 t_ns = ticker.wait()
                 self.runner.step(t_ns)
@@ -137,7 +146,10 @@ def main(ctx: RoleContext) -> int:
     with Display(mode, renderer, cfg.game.fps) as display, ctx.open_bus() as bus:
         events = bus.publisher(GAME_EVENTS)
         states = bus.publisher(GAME_STATE)
-        role = GameRole(ctx, bus, display, TrialRunner(params, events.publish), states)
+        actuator = actuator_params(cfg)
+        robot = bus.publisher(GAME_ROBOT) if actuator is not None else None
+        runner = TrialRunner(params, events.publish, actuator, None if robot is None else robot.publish)
+        role = GameRole(ctx, bus, display, runner, states)
         if mode == "window":
             publish_pointer(ctx, bus, display, renderer)
         bus.set_state("ready", "idle")

@@ -15,12 +15,21 @@ from collections.abc import Callable, Sequence
 
 import msgspec
 
+from game.actuator import Actuator, ActuatorParams
 from game.engine import BlockCopyGame
 from game.params import GameParams
 from runtime.config import SessionConfig
-from runtime.messages import GameEvent, GameState, HandleEvent, IntentPrediction, TipPosition
+from runtime.messages import (
+    AssistCommand,
+    GameEvent,
+    GameState,
+    HandleEvent,
+    IntentPrediction,
+    RobotTip,
+    TipPosition,
+)
 
-Input = TipPosition | HandleEvent | IntentPrediction
+Input = TipPosition | HandleEvent | IntentPrediction | AssistCommand
 
 #: Real seconds without a tip sample after which the tip stream counts as silent: a handle event then
 #: no longer waits for a tip sample as new as it (no tip stream, or fusion has stopped).
@@ -44,11 +53,31 @@ def game_params(config: SessionConfig) -> GameParams:
     )
 
 
-class TrialRunner:
-    """The current trial's engine and the latest inputs; used from the main loop only."""
+def actuator_params(config: SessionConfig) -> ActuatorParams | None:
+    """The actuated tip's parameters, if the robot has one (``robot.assist``) and a trial uses it
+    (a policy other than ``off``): a robot that never acts leaves the game exactly as without it."""
+    section = config.robot.assist
+    return None if section is None or not config.assisted else ActuatorParams.from_config(section)
 
-    def __init__(self, params: GameParams, publish_event: Callable[[GameEvent], object]) -> None:
+
+class TrialRunner:
+    """The current trial's engine and the latest inputs; used from the main loop only.
+
+    With ``actuator`` (an assisted robot), the game picks and places with the effective tip (the
+    hand's tip moved by the actuator, :mod:`game.actuator`), and every tip sample's
+    :class:`RobotTip` goes to ``publish_robot``.
+    """
+
+    def __init__(
+        self,
+        params: GameParams,
+        publish_event: Callable[[GameEvent], object],
+        actuator: ActuatorParams | None = None,
+        publish_robot: Callable[[RobotTip], object] | None = None,
+    ) -> None:
         self.params = params
+        self.actuator = None if actuator is None else Actuator(actuator)
+        self._publish_robot = publish_robot
         self.engine: BlockCopyGame | None = None
         self.active = False  # between start_trial and end_trial
         self._publish = publish_event
@@ -59,11 +88,14 @@ class TrialRunner:
         self._tips_live = False  # a tip sample arrived within HANDLE_HOLD_S
         self._held: list[HandleEvent] = []  # waiting for a tip sample as new as them
         self._predicted: dict[str, str | None] = {}
+        self._received: dict[int, int] = {}  # an assistance command's seq: when it arrived
 
     def start_trial(self, trial: int, seed: int, t_ns: int) -> None:
         engine = BlockCopyGame(self.params, seed=seed, trial=trial)
         self.engine, self.active, self._start_ns = engine, True, t_ns
         self._predicted = {}
+        if self.actuator is not None:
+            self.actuator.reset()
         self._emit(engine.start(t_ns))
         tip = self._tip
         if tip is not None:
@@ -72,7 +104,7 @@ class TrialRunner:
     def end_trial(self) -> None:
         self.active = False
 
-    def feed(self, inputs: Sequence[Input], now_s: float | None = None) -> None:
+    def feed(self, inputs: Sequence[Input], now_s: float | None = None, now_ns: int | None = None) -> None:
         """Apply ``inputs`` in ``t_ns`` order, publishing the events they cause.
 
         A handle event waits until a tip sample at least as new as it has arrived, however late
@@ -81,9 +113,13 @@ class TrialRunner:
         latencies: the same inputs always give the same events, live and in a replay. It waits
         only while the tip stream is live: once no tip sample has arrived for
         :data:`HANDLE_HOLD_S` of real time (no tip stream, fusion stopped), it is applied with the
-        tip last known. ``now_s``: the monotonic clock.
+        tip last known. ``now_s``: the monotonic clock; ``now_ns``: the session clock, recorded
+        as the time an assistance command arrived.
         """
         now_s = time.monotonic() if now_s is None else now_s
+        for msg in inputs:
+            if isinstance(msg, AssistCommand):
+                self._received[msg.seq] = msg.t_ns if now_ns is None else now_ns
         for msg in inputs:
             if isinstance(msg, TipPosition):
                 self._tip_horizon_ns = max(self._tip_horizon_ns, msg.t_ns)
@@ -103,7 +139,18 @@ class TrialRunner:
         if isinstance(msg, TipPosition):
             self._tip = msg
             if self.active and self.engine is not None:
-                self._emit(self.engine.set_tip(msg.x_mm, msg.y_mm, msg.z_mm, msg.t_ns, msg.valid))
+                x, y = msg.x_mm, msg.y_mm
+                if self.actuator is not None:
+                    robot = self.actuator.move(msg)
+                    x, y = robot.x_mm, robot.y_mm
+                    if self._publish_robot is not None:
+                        self._publish_robot(robot)
+                self._emit(self.engine.set_tip(x, y, msg.z_mm, msg.t_ns, msg.valid))
+        elif isinstance(msg, AssistCommand):
+            received = self._received.pop(msg.seq, msg.t_ns)
+            engine = self.engine
+            if self.actuator is not None and self.active and engine is not None and msg.trial == engine.trial:
+                self.actuator.command(msg, received)
         elif isinstance(msg, HandleEvent):
             if self.active and self.engine is not None and msg.t_ns >= self._start_ns:
                 self._emit(self.engine.handle(msg.kind, msg.t_ns, handle_seq=msg.seq))

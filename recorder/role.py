@@ -144,6 +144,7 @@ class Recorder:
             time_scale=self.ctx.info.time_scale,
             epoch_ns=self.ctx.info.epoch_ns,
             config=cfg.to_json(),
+            extra=cfg.recording_extra(control.trial),
         )
         self.writer = RecordingWriter(path, meta, config_yaml=cfg.to_yaml())
         self.game_state_ns = None

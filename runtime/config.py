@@ -52,6 +52,12 @@ class TrialConfig:
     name: str = field(metadata=doc("file-name-safe trial name"))
     seed: int = field(metadata=doc("seed of the pattern, stock and simulated behaviour", ge=0, le=2**63 - 1))
     practice: bool = field(default=False, metadata=doc("a practice trial (recorded, marked practice)"))
+    condition: Literal["off", "obey", "rebel", "random"] | None = field(
+        default=None,
+        metadata=doc(
+            "the assistance policy of this trial (a study design's condition); default: robot.assist.policy"
+        ),
+    )
 
     def __post_init__(self) -> None:
         if not self.name or not all(c.isalnum() or c in "-_" for c in self.name):
@@ -193,6 +199,69 @@ class ScreenSection:
     pose: ScreenPose = field(default_factory=ScreenPose, metadata=doc("the screen in the mocap frame"))
 
 
+ASSIST_POLICIES = ("off", "obey", "rebel", "random")
+AssistPolicyName = Literal["off", "obey", "rebel", "random"]
+
+
+@dataclass(frozen=True)
+class AssistSection:
+    """The handheld robot's actuated tip and the policy the ``assist`` role drives it with."""
+
+    policy: AssistPolicyName = field(
+        default="off",
+        metadata=doc(
+            "off: the tip stays where the hand holds it; obey: go for the predicted candidate; "
+            "rebel: for the most probable other one; random: a random valid one, on obey's schedule"
+        ),
+    )
+    threshold: float = field(
+        default=0.5, metadata=doc("act once the predicted candidate's probability reaches this", ge=0, le=1)
+    )
+    dwell_s: float = field(
+        default=0.2,
+        metadata=doc(
+            "the same candidate must stay predicted above the threshold this long (session s)", ge=0, le=10
+        ),
+    )
+    reach_mm: float = field(
+        default=80.0, metadata=doc("how far the tip can move from where the hand holds it", gt=0, le=300)
+    )
+    speed_mm_s: float = field(
+        default=400.0, metadata=doc("the tip's top speed relative to the hand", gt=0, le=5000)
+    )
+    latency_ms: float = field(
+        default=30.0,
+        metadata=doc("from a command reaching the robot to its tip starting to move", ge=0, le=2000),
+    )
+    seed: int = field(default=0, metadata=doc("seed of the random policy's choices", ge=0, le=2**63 - 1))
+
+
+@dataclass(frozen=True)
+class DesignSection:
+    """A within-participant study design: every participant plays every condition, in an order
+    counterbalanced over participants; ``blockcopy run`` builds the session's trials from it."""
+
+    conditions: list[AssistPolicyName] = field(
+        default_factory=lambda: ["off", "obey", "rebel", "random"],
+        metadata=doc("the assistance policies compared", min_items=1),
+    )
+    order: Literal["latin_square", "listed"] = field(
+        default="latin_square",
+        metadata=doc("latin_square: a balanced Latin square over the participants; listed: as written"),
+    )
+    participants: list[str] = field(
+        default_factory=list,
+        metadata=doc("the study's pseudonyms in enrolment order: the n-th takes row n of the square"),
+    )
+    trials_per_condition: int = field(
+        default=2, metadata=doc("trials in each condition's block", ge=1, le=100)
+    )
+    practice: bool = field(default=True, metadata=doc("a practice trial without assistance first"))
+    seed: int = field(
+        default=1, metadata=doc("seed of the first trial (each next trial adds one)", ge=0, le=2**62)
+    )
+
+
 @dataclass(frozen=True)
 class RobotSection:
     tip_m: Vec3 = field(
@@ -212,6 +281,9 @@ class RobotSection:
             check=_rotation_problem,
             allowed="not all zero",
         ),
+    )
+    assist: AssistSection | None = field(
+        default=None, metadata=doc("the actuated tip and its assistance policy (none: the tip cannot move)")
     )
 
 
@@ -360,6 +432,7 @@ class RolesSection:
     fusion: PlainRole | None = None
     participant: ParticipantRole | None = None
     predictor: PredictorRole | None = None
+    assist: PlainRole | None = None
 
     def enabled(self) -> list[str]:
         return [name for name in ROLE_NAMES if getattr(self, name) is not None]
@@ -418,6 +491,9 @@ class SessionConfig:
     game: GameSection = field(default_factory=GameSection)
     roles: RolesSection = field(default_factory=default_roles)
     bus: BusSection = field(default_factory=BusSection)
+    design: DesignSection | None = field(
+        default=None, metadata=doc("conditions and their counterbalanced order (replaces session.trials)")
+    )
     source: str = field(default="<defaults>", compare=False, metadata=doc("internal"))
 
     def to_plain(self) -> dict[str, Any]:
@@ -426,7 +502,35 @@ class SessionConfig:
         plain = to_plain(self)
         plain.pop("source", None)
         plain["roles"] = {k: v for k, v in plain["roles"].items() if v is not None}
+        # What a session without assistance leaves out, so its recordings stay as they were.
+        if plain["robot"].get("assist") is None:
+            plain["robot"].pop("assist", None)
+        if plain.get("design") is None:
+            plain.pop("design", None)
+        for trial in plain["session"]["trials"]:
+            if trial.get("condition") is None:
+                trial.pop("condition", None)
         return dict(plain)
+
+    def condition(self, trial: int) -> AssistPolicyName:
+        """The assistance policy of trial ``trial`` (its condition, else ``robot.assist.policy``)."""
+        trials = self.session.trials
+        own = trials[trial].condition if 0 <= trial < len(trials) else None
+        if own is not None:
+            return own
+        return self.robot.assist.policy if self.robot.assist is not None else "off"
+
+    def recording_extra(self, trial: int) -> dict[str, str]:
+        """What a trial's recording adds to its session record: its ``condition`` (assistance
+        policy), when the session has a robot that can assist or a study design."""
+        if self.robot.assist is None and self.design is None:
+            return {}
+        return {"condition": self.condition(trial)}
+
+    @property
+    def assisted(self) -> bool:
+        """Whether any trial runs with a policy other than ``off``."""
+        return any(self.condition(i) != "off" for i in range(len(self.session.trials)))
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_plain(), sort_keys=False)
@@ -477,7 +581,74 @@ def _load(text: str, source: str, overrides: list[str] | tuple[str, ...]) -> tup
         _apply_override(tree, ov)
     config = build_dataclass(SessionConfig, tree.value, source, "", tree.line)
     check_bus(config.bus.listen, config.bus.connect, config.bus.security, tree, source)
+    if config.design is not None:
+        config = _designed(config, tree, source)
+    _check_assist(config, tree, source)
     return replace(config, source=source), tree
+
+
+def _line(tree: Located, path: str) -> int | None:
+    node: Located | None = tree
+    for part in path.split("."):
+        if node is None or not isinstance(node.value, dict) or part not in node.value:
+            break
+        node = node.value[part]
+    return node.line if node is not None else tree.line
+
+
+def _designed(config: SessionConfig, tree: Located, source: str) -> SessionConfig:
+    """The config with ``session.trials`` made from its ``design`` for its participant."""
+    design = config.design
+    assert design is not None
+    who = config.session.participant
+    if who not in design.participants:
+        listed = ", ".join(repr(p) for p in design.participants) or "none listed"
+        raise ConfigError(
+            source,
+            _line(tree, "design.participants"),
+            "session.participant",
+            f"{who!r} is not in the design's participants; allowed: {listed}",
+        )
+    return with_design_trials(config, design.participants.index(who))
+
+
+def with_design_trials(config: SessionConfig, participant_index: int) -> SessionConfig:
+    """``session.trials`` from the design, in participant ``participant_index``'s condition order
+    (the design's participants, or a batch study's simulated ones, counted from 0)."""
+    from runtime.design import condition_order
+
+    design = config.design
+    assert design is not None
+    order = condition_order(design.conditions, participant_index, design.order == "latin_square")
+    seed = design.seed
+    trials = []
+    if design.practice:
+        trials.append(TrialConfig("practice", seed, practice=True, condition="off"))
+        seed += 1
+    for condition in order:
+        for k in range(design.trials_per_condition):
+            trials.append(TrialConfig(f"{condition}{k + 1}", seed, condition=condition))
+            seed += 1
+    return replace(config, session=replace(config.session, trials=trials))
+
+
+def _check_assist(config: SessionConfig, tree: Located, source: str) -> None:
+    """A policy other than ``off`` needs the roles it reads and the one that acts."""
+    if not config.assisted:
+        return
+    path = "robot.assist.policy" if config.design is None else "design.conditions"
+    if config.robot.assist is None:
+        raise ConfigError(
+            source, _line(tree, path), "robot.assist", "trials with assistance need a robot.assist section"
+        )
+    for role in ("predictor", "assist", "game"):
+        if getattr(config.roles, role) is None:
+            raise ConfigError(
+                source,
+                _line(tree, path),
+                f"roles.{role}",
+                f"assistance ({path}) needs the {role} role; allowed: add roles.{role}, or policy 'off'",
+            )
 
 
 def local_roles(config: SessionConfig) -> list[str]:

@@ -9,12 +9,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from runtime.streams import (
+    ASSIST_COMMAND,
     CLOCK_STREAM,
     EYETRACKER_GAZE,
     FUSION_GAZE,
     FUSION_TIP,
     GAME_EVENTS,
     GAME_POINTER,
+    GAME_ROBOT,
     GAME_STATE,
     HANDLE_EVENTS,
     INTENT_PICK,
@@ -23,6 +25,7 @@ from runtime.streams import (
     OPTITRACK_POSE,
     PARTICIPANT_GAZE,
     PARTICIPANT_HANDLE,
+    PARTICIPANT_RESPONSE,
     PARTICIPANT_TIP,
     ROLES,
     SCREEN_GAZE,
@@ -98,6 +101,7 @@ CLOCK_ROLES = tuple(r.name for r in ROLES)
 STREAM_TYPES.update({(role, CLOCK_STREAM): "ClockOffset" for role in CLOCK_ROLES})
 
 __all__ = [
+    "ASSIST_COMMAND",
     "CLOCK_ROLES",
     "CLOCK_STREAM",
     "EYETRACKER_GAZE",
@@ -105,6 +109,7 @@ __all__ = [
     "FUSION_TIP",
     "GAME_EVENTS",
     "GAME_POINTER",
+    "GAME_ROBOT",
     "GAME_STATE",
     "HANDLE_EVENTS",
     "INTENT_PICK",
@@ -113,6 +118,7 @@ __all__ = [
     "OPTITRACK_POSE",
     "PARTICIPANT_GAZE",
     "PARTICIPANT_HANDLE",
+    "PARTICIPANT_RESPONSE",
     "PARTICIPANT_TIP",
     "ROOT",
     "SCREEN_GAZE",

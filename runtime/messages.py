@@ -326,6 +326,78 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     state_t_ns: TimeNs | None = None
 
 
+# --- assistance --------------------------------------------------------------------------------
+
+AssistPolicy: TypeAlias = Literal["off", "obey", "rebel", "random"]
+
+
+class AssistCommand(Message, frozen=True, kw_only=True):
+    """The assistance role tells the robot where to take its tip, and why.
+
+    ``target_id`` is the candidate the robot goes for (``None``: back to neutral, the tip where the
+    hand holds it), at ``target_x_mm``/``target_y_mm`` on the screen. ``predicted_id`` and
+    ``probability`` are the prediction it acted on (its most probable candidate and that one's
+    probability); ``target_probability`` is the target's own. ``gaze_t_ns`` is the ``t_ns`` of the
+    prediction (its newest gaze sample), so the loop's latency can be read from the recording.
+    ``reason`` is a few words: ``confident``, ``cleared``, ``trial_end``.
+    """
+
+    trial: Trial
+    action: Literal["pick", "place"] | None
+    policy: AssistPolicy
+    target_id: str | None
+    target_x_mm: Mm | None = None
+    target_y_mm: Mm | None = None
+    predicted_id: str | None = None
+    probability: Fraction | None = None
+    target_probability: Fraction | None = None
+    gaze_t_ns: TimeNs | None = None
+    reason: str = ""
+
+    def impossible(self) -> str | None:
+        if self.target_id is not None and (self.target_x_mm is None or self.target_y_mm is None):
+            return f"a command to {self.target_id!r} needs target_x_mm and target_y_mm"
+        return None
+
+
+class AssistResponse(Message, frozen=True, kw_only=True):
+    """The simulated participant's response to the robot's tip: a ``correction`` is a movement of
+    the hand against a pull that took the tip off the participant's target (``target_id``), by the
+    error seen (``error_mm``), between ``start_ns`` and ``end_ns``."""
+
+    trial: Trial
+    kind: Literal["correction"]
+    target_id: str
+    error_mm: Mm
+    start_ns: Int64
+    end_ns: Int64
+
+
+class RobotTip(Message, frozen=True, kw_only=True):
+    """The actuated tip in the game: where the hand holds it (``hand_*``, what motion capture saw),
+        the actuator's offset, and the effective tip the game picks and places with (hand + offset).
+
+        ``goal_id`` is the candidate the actuator is going for (``None``: neutral); ``command_seq`` the
+        ``seq`` of the command it follows, ``command_t_ns`` that command's ``t_ns`` and ``received_ns``
+    the game's session clock when it arrived (the loop's latency is ``received_ns`` minus the
+    command's ``gaze_t_ns``).
+        ``yielded`` is true once the hand has left the robot's reach of the goal: it let the person
+        have their way, until the next command.
+    """
+
+    hand_x_mm: Mm
+    hand_y_mm: Mm
+    offset_x_mm: Mm
+    offset_y_mm: Mm
+    x_mm: Mm
+    y_mm: Mm
+    goal_id: str | None = None
+    command_seq: Seq | None = None
+    command_t_ns: TimeNs | None = None
+    received_ns: TimeNs | None = None
+    yielded: bool = False
+
+
 # --- session ---------------------------------------------------------------------------------
 
 SessionEventKind: TypeAlias = Literal[
@@ -412,6 +484,9 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         TipSegment,
         HandleCommand,
         IntentPrediction,
+        AssistCommand,
+        AssistResponse,
+        RobotTip,
         SessionEvent,
         ClockOffset,
         RoleStatus,

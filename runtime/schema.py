@@ -57,6 +57,9 @@ class Located:
     origin: str | None = None  # where the value came from when not the file (a --set flag)
 
 
+_BOOL_TAG = "tag:yaml.org,2002:bool"
+
+
 def nodes_to_located(
     node: yaml.Node, source: str, path: str = "", constructor: SafeConstructor | None = None
 ) -> Located:
@@ -79,6 +82,10 @@ def nodes_to_located(
     if isinstance(node, yaml.SequenceNode):
         items = [nodes_to_located(v, source, f"{path}[{i}]", constructor) for i, v in enumerate(node.value)]
         return Located(items, line)
+    if node.tag == _BOOL_TAG and not node.style and node.value.lower() not in ("true", "false"):
+        # YAML 1.2: only true and false are booleans; ``off``, ``no``, ``on``, ``yes`` are words
+        # (``policy: off`` means the policy named off, not false).
+        return Located(node.value, line)
     try:
         return Located(constructor.construct_object(node, deep=True), line)
     except (yaml.YAMLError, ValueError, KeyError) as err:  # ``!!int x``, ``!!map 1``, 5,000 digits

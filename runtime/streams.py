@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 from runtime.messages import (
+    AssistCommand,
+    AssistResponse,
     ClockOffset,
     GameEvent,
     GameState,
@@ -29,6 +31,7 @@ from runtime.messages import (
     Message,
     PointerSample,
     RigidBodyPose,
+    RobotTip,
     ScreenGaze,
     SessionEvent,
     TipPosition,
@@ -83,8 +86,13 @@ GAME_POINTER = Stream("game", "pointer", PointerSample, only="manual play")
 PARTICIPANT_GAZE = Stream("participant", "gaze", GazeSegment)
 PARTICIPANT_TIP = Stream("participant", "tip", TipSegment)
 PARTICIPANT_HANDLE = Stream("participant", "handle", HandleCommand)
+#: assisted sessions: how the simulated participant responded to the robot (corrections)
+PARTICIPANT_RESPONSE = Stream("participant", "response", AssistResponse, only="assisted sessions")
 INTENT_PICK = Stream("intent", "pick", IntentPrediction)
 INTENT_PLACE = Stream("intent", "place", IntentPrediction)
+#: assisted sessions: the robot's actuated tip, as the game moves it (hand, offset, effective tip)
+GAME_ROBOT = Stream("game", "robot", RobotTip, only="assisted sessions")
+ASSIST_COMMAND = Stream("assist", "command", AssistCommand)
 LAUNCHER_EVENTS = Stream("launcher", "events", SessionEvent)
 #: imported datasets: gaze on an instruction screen beside the task
 SCREEN_GAZE = Stream("screen", "gaze", ScreenGaze, only="imported datasets")
@@ -116,15 +124,18 @@ class RoleSpec:
 #: The roles a session config can hold, in the order the launcher starts them.
 ROLES: tuple[RoleSpec, ...] = (
     RoleSpec("recorder", "recorder.role"),
-    RoleSpec("game", "game.role", (GAME_EVENTS, GAME_STATE, GAME_POINTER)),
+    RoleSpec("game", "game.role", (GAME_EVENTS, GAME_STATE, GAME_POINTER, GAME_ROBOT)),
     RoleSpec("optitrack", "devices.optitrack", (OPTITRACK_POSE,)),
     RoleSpec("eyetracker", "devices.eyetracker", (EYETRACKER_GAZE,)),
     RoleSpec("handle", "devices.handle", (HANDLE_EVENTS,)),
     RoleSpec("fusion", "devices.fusion", (FUSION_GAZE, FUSION_TIP)),
     RoleSpec(
-        "participant", "devices.participant.role", (PARTICIPANT_GAZE, PARTICIPANT_HANDLE, PARTICIPANT_TIP)
+        "participant",
+        "devices.participant.role",
+        (PARTICIPANT_GAZE, PARTICIPANT_HANDLE, PARTICIPANT_TIP, PARTICIPANT_RESPONSE),
     ),
     RoleSpec("predictor", "predictor.role", (INTENT_PICK, INTENT_PLACE)),
+    RoleSpec("assist", "assist.role", (ASSIST_COMMAND,)),
 )
 #: The session's zenoh router: started first, by the launcher, never named in a config.
 ROUTER = RoleSpec("router", "runtime.router")

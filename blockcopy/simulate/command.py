@@ -6,7 +6,7 @@ import os
 import time
 from pathlib import Path
 
-from blockcopy.simulate.plan import SimulationError, base_config
+from blockcopy.simulate.plan import SimulationError, base_config, with_assistance
 from blockcopy.simulate.pool import run_study, study_jobs
 from blockcopy.simulate.session import TrialDone
 from runtime.schema import ConfigError
@@ -20,8 +20,12 @@ def simulate_main(
     config: Path | None,
     practice: bool,
     workers: int | None,
+    assist: str | None = None,
 ) -> int:
-    """``blockcopy simulate``: write a whole simulated study under ``out``; 0 when every trial completed."""
+    """``blockcopy simulate``: write a whole simulated study under ``out``; 0 when every trial completed.
+
+    ``assist``: every trial under this assistance policy (``off``, ``obey``, ``rebel``, ``random``),
+    the predictor running in each session (``model: auto`` is trained and cached first)."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -32,7 +36,12 @@ def simulate_main(
         )
         return 2
     try:
-        jobs = study_jobs(base_config(config), participants, trials, seed, practice, out)
+        base = with_assistance(base_config(config), assist)
+        if base.assisted:
+            from blockcopy.auto import resolve_auto_model
+
+            base = resolve_auto_model(base)
+        jobs = study_jobs(base, participants, trials, seed, practice, out)
     except (SimulationError, ConfigError) as err:
         console.print(f"simulate: {err}")
         return 2

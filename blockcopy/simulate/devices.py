@@ -37,6 +37,7 @@ from runtime.messages import (
     GazeSegment,
     HandleCommand,
     HandleEvent,
+    ScreenGaze,
     TipPosition,
     TipSegment,
 )
@@ -207,11 +208,12 @@ class SimulatedDevices:
             self.inputs.append(tip)
         block.next = end
 
-    def gaze_until(self, t_ns: int) -> None:
-        """The eye tracker's samples up to ``t_ns`` and fusion's gaze points for them."""
+    def gaze_until(self, t_ns: int) -> list[ScreenGaze]:
+        """The eye tracker's samples up to ``t_ns`` and fusion's gaze points for them (returned:
+        those of a trial being recorded)."""
         ts = self.gaze_ticks.until(t_ns)
         if not len(ts) or not self._poses:
-            return
+            return []
         rotations, translations = self.eye_mocap.true_poses_many(self.tip_track, ts)
         origins, directions, valid, pupil = self.tracker.sample_many(
             self.gaze_track, rotations, translations, ts
@@ -231,7 +233,8 @@ class SimulatedDevices:
         gaze_first = self.bus.next_seq(keys.FUSION_GAZE, len(ts))
         ray_key, gaze_key = self.bus.key(keys.EYETRACKER_GAZE), self.bus.key(keys.FUSION_GAZE)
         if not self.bus.recording:
-            return
+            return []
+        out: list[ScreenGaze] = []
         offset = EYETRACKER_DEVICE_OFFSET_NS
         for i, t in enumerate(ts.tolist()):
             seq = ray_first + i
@@ -252,3 +255,5 @@ class SimulatedDevices:
                 gaze = screen_gaze(t, seq, None, seq=gaze_first + i)
             self.bus.queue(ray_key, ray)
             self.bus.queue(gaze_key, gaze)
+            out.append(gaze)
+        return out

@@ -12,7 +12,17 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime.config import SessionConfig, TrialConfig, load_config, load_config_text
+from runtime.config import (
+    ASSIST_POLICIES,
+    AssistSection,
+    PlainRole,
+    PredictorRole,
+    SessionConfig,
+    TrialConfig,
+    load_config,
+    load_config_text,
+    with_design_trials,
+)
 
 PARTICIPANT_SEED_STRIDE = 1000
 
@@ -48,7 +58,8 @@ def study_trials(seed: int, participant: int, trials: int, practice: bool) -> li
 def participant_config(
     base: SessionConfig, index: int, seed: int, trials: int, practice: bool
 ) -> SessionConfig:
-    """The resolved config of participant ``index``'s session (what its recordings carry)."""
+    """The resolved config of participant ``index``'s session (what its recordings carry); with a
+    study design, its trials are the design's, in participant ``index``'s condition order."""
     who = participant_id(index)
     session = replace(
         base.session,
@@ -56,6 +67,8 @@ def participant_config(
         session_id=f"{who}-batch-seed{seed}",
         trials=study_trials(seed, index, trials, practice),
     )
+    if base.design is not None:
+        session = replace(session, trials=with_design_trials(base, index - 1).session.trials)
     assert base.roles.participant is not None
     person = replace(base.roles.participant, seed=participant_seed(seed, index))
     return replace(base, session=session, roles=replace(base.roles, participant=person))
@@ -84,8 +97,43 @@ def check_config(config: SessionConfig) -> None:
         raise SimulationError(
             f"{config.source}: roles.optitrack.transport {r.optitrack.transport!r}: needs 'direct'"
         )
-    if r.predictor is not None:
-        raise SimulationError(f"{config.source}: roles.predictor cannot run in a batch simulation; remove it")
+    if r.predictor is not None and not config.assisted:
+        raise SimulationError(
+            f"{config.source}: roles.predictor runs in a batch simulation only with assistance "
+            "(robot.assist); remove it"
+        )
+
+
+def with_assistance(base: SessionConfig, policy: str | None) -> SessionConfig:
+    """``base`` with every trial under ``policy`` (``None``: as the config says). A policy other
+    than ``off`` adds the predictor (``model: auto`` unless one is set) and the assistance role;
+    ``off`` leaves the config as it is, so its recordings are those of a session without assistance."""
+    if policy is None or (policy == "off" and not base.assisted):
+        return base
+    if policy not in ASSIST_POLICIES:
+        raise SimulationError(f"--assist {policy!r}: allowed: {', '.join(ASSIST_POLICIES)}")
+    section = replace(base.robot.assist or AssistSection(), policy=policy)  # type: ignore[arg-type]
+    roles = replace(base.roles, predictor=base.roles.predictor or PredictorRole(), assist=PlainRole())
+    trials = [replace(t, condition=None) for t in base.session.trials]
+    return replace(
+        base,
+        robot=replace(base.robot, assist=section),
+        roles=roles,
+        design=None,
+        session=replace(base.session, trials=trials),
+    )
+
+
+def without_assistance(config: SessionConfig) -> SessionConfig:
+    """``config`` as a session without the robot's assistance, predictor or design."""
+    trials = [replace(t, condition=None) for t in config.session.trials]
+    return replace(
+        config,
+        robot=replace(config.robot, assist=None),
+        roles=replace(config.roles, predictor=None, assist=None),
+        design=None,
+        session=replace(config.session, trials=trials),
+    )
 
 
 def base_config(path: Path | None) -> SessionConfig:

@@ -22,16 +22,23 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import msgspec
+from threadpoolctl import threadpool_limits
+
+from assist.policy import AssistPolicy
 from blockcopy.simulate.channels import LATENCY_NS, S, SimulatedBus
 from blockcopy.simulate.devices import SimulatedDevices, Ticks
 from blockcopy.simulate.plan import check_config
 from devices.participant.model import SimulatedParticipant, load_population
-from game.runner import TrialRunner, game_params
+from game.runner import TrialRunner, actuator_params, game_params
+from predictor.live import LivePredictor
+from predictor.role import load_live_predictor
 from runtime import keys
 from runtime.clocksync import SYNC_PERIOD_S
 from runtime.config import SessionConfig, TrialConfig
-from runtime.messages import GameEvent, GameState
+from runtime.messages import AssistCommand, AssistResponse, GameEvent, GameState, IntentPrediction, RobotTip
 from runtime.recording import SessionMetadata, trial_file_name
 
 log = logging.getLogger(__name__)
@@ -79,7 +86,13 @@ class BatchSession:
         )
         self.bus = SimulatedBus(config)
         self.devices = SimulatedDevices(config, self.bus, traits)
-        self.runner = TrialRunner(game_params(config), self._on_game_event)
+        self.assist: _Assistance | None = _Assistance(config, self.bus) if config.assisted else None
+        self.runner = TrialRunner(
+            game_params(config),
+            self._on_game_event,
+            actuator_params(config),
+            self._on_robot_tip,
+        )
         self.state_ticks = Ticks(config.game.state_rate_hz)
         self._complete_ns: int | None = None
         self._clock_period_ns = round(SYNC_PERIOD_S * s.time_scale * S)  # live: every 5 s of real time
@@ -94,17 +107,25 @@ class BatchSession:
         if stamped.kind == "trial_complete":
             self._complete_ns = stamped.t_ns
 
+    def _on_robot_tip(self, robot: RobotTip) -> None:
+        self.bus.publish(keys.GAME_ROBOT, robot)
+
     # --- the game and the participant -----------------------------------------------------------
 
     def _feed_game(self, t_ns: int) -> None:
         """Every input that has reached the game by ``t_ns``, in ``t_ns`` order."""
-        arrived = self.devices.arrived(t_ns)
+        arrived: list[Any] = list(self.devices.arrived(t_ns))
+        if self.assist is not None:
+            arrived += self.assist.arrived(t_ns)
         if arrived:
-            self.runner.feed(arrived, now_s=t_ns / 1e9)  # the game's hold runs on session time
+            self.runner.feed(arrived, now_s=t_ns / 1e9, now_ns=t_ns)  # the game's hold runs on session time
 
     def _participant(self, state: GameState, t_ns: int) -> None:
         for command in self.participant.update(state, t_ns):
-            self.devices.command(command)
+            if isinstance(command, AssistResponse):
+                self.bus.publish(keys.PARTICIPANT_RESPONSE, msgspec.structs.replace(command, t_ns=t_ns))
+            else:
+                self.devices.command(command)
 
     # --- trials -------------------------------------------------------------------------------
 
@@ -122,6 +143,7 @@ class BatchSession:
             time_scale=math.inf,
             epoch_ns=0,
             config=cfg.to_json(),
+            extra=cfg.recording_extra(index),
         )
         path = self.session_dir / trial_file_name(index, trial.name)
         self.bus.open(path, meta)
@@ -144,6 +166,14 @@ class BatchSession:
 
     def run(self) -> list[Path]:
         """Play every trial of the session; return the recordings written."""
+        if self.assist is None:
+            return self._run()
+        # One BLAS thread, as the live predictor role: its matrices are small, and a second thread
+        # spinning on a busy machine turns each product into milliseconds (measured: 10 ms a call).
+        with threadpool_limits(1):
+            return self._run()
+
+    def _run(self) -> list[Path]:
         self.session_dir.mkdir(parents=True, exist_ok=True)
         (self.session_dir / "config.yaml").write_text(self.config.to_yaml())
         trials = self.config.session.trials
@@ -159,6 +189,8 @@ class BatchSession:
             self.devices.until(t)
             self._feed_game(t)
             control = t >= due_ns
+            if self.assist is not None:  # the predictor reads every gaze sample as it comes
+                self.assist.on_gaze(self.devices.gaze_until(t))
             if control or self.state_ticks.k % GAZE_BLOCK_STATES == 0:
                 self.devices.gaze_until(t)
                 self.bus.flush()
@@ -190,6 +222,8 @@ class BatchSession:
             self.runner.step(t)
             state = self.runner.state(t)
             self.bus.publish(keys.GAME_STATE, state)
+            if self.assist is not None:
+                self.assist.on_state(state)
             if stage == "run" and self._complete_ns is not None:
                 stage, due_ns = "end", max(t, self._complete_ns + END_AFTER_COMPLETE_NS)
             elif stage == "run" and state.placed != placed:
@@ -199,3 +233,43 @@ class BatchSession:
                 self._participant(state, t + LATENCY_NS)
         self.bus.session_event(self.state_ticks.next_ns, "session_end")
         return self.files
+
+
+class _Assistance:
+    """The predictor and the assistance role of an assisted session, in this process: each game
+    state and gaze sample as they would reach them, their predictions and commands published,
+    and the commands delivered to the game :data:`LATENCY_NS` after they were sent."""
+
+    def __init__(self, config: SessionConfig, bus: SimulatedBus) -> None:
+        role = config.roles.predictor
+        assert role is not None and role.model != "auto", "resolve model: auto before the batch session"
+        self.bus = bus
+        self.predictor: LivePredictor = load_live_predictor(Path(role.model))
+        self.policy = AssistPolicy(config)
+        self._pending: list[AssistCommand] = []
+
+    def arrived(self, t_ns: int) -> list[AssistCommand]:
+        due = [c for c in self._pending if c.t_ns + LATENCY_NS <= t_ns]
+        if due:
+            self._pending = [c for c in self._pending if c.t_ns + LATENCY_NS > t_ns]
+        return due
+
+    def _send(self, command: AssistCommand | None) -> None:
+        if command is not None:
+            stamped = self.bus.publish(keys.ASSIST_COMMAND, command)
+            assert isinstance(stamped, AssistCommand)
+            self._pending.append(stamped)
+
+    def on_state(self, state: GameState) -> None:
+        self.predictor.on_state(state)
+        self._send(self.policy.on_state(state))
+
+    def on_gaze(self, gazes: list[Any]) -> None:
+        for gaze in gazes:
+            prediction = self.predictor.on_gaze(gaze)
+            if prediction is None:
+                continue
+            stream = keys.INTENT_PICK if prediction.action == "pick" else keys.INTENT_PLACE
+            stamped = self.bus.publish(stream, prediction)
+            assert isinstance(stamped, IntentPrediction)
+            self._send(self.policy.on_prediction(stamped))

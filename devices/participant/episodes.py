@@ -95,6 +95,10 @@ class EpisodePlanner:
     def _normal_ns(self, mean_s: float, sd_s: float, lo_s: float, hi_s: float) -> int:
         return round(min(hi_s, max(lo_s, float(self.rng.normal(mean_s, sd_s)))) * S)
 
+    def reach_ns(self, a: Vec3, b: Vec3, width_mm: float) -> int:
+        """A reach's duration by Fitts' law (also a correction's): :meth:`_reach_ns`."""
+        return self._reach_ns(a, b, width_mm)
+
     def _reach_ns(self, a: Vec3, b: Vec3, width_mm: float) -> int:
         """Fitts' law: ``base + slope × log2(distance / width + 1)``."""
         bits = math.log2(math.dist(a[:2], b[:2]) / width_mm + 1.0)

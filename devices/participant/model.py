@@ -24,7 +24,19 @@ import numpy as np
 from devices.participant.episodes import Command, EpisodePlanner, Gate, Plan, Scene
 from devices.participant.population import ParticipantError, ParticipantParams, Population, ProfileError
 from devices.participant.tracks import GAZE_REST_MM, TIP_REST_MM, GazeTrack, TipTrack
-from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment, Vec2, Vec3
+from runtime.messages import (
+    AssistResponse,
+    GameEvent,
+    GameState,
+    GazeSegment,
+    HandleCommand,
+    TipSegment,
+    Vec2,
+    Vec3,
+)
+
+#: What :meth:`SimulatedParticipant.update` returns: commands for the devices, and responses.
+Output = GazeSegment | TipSegment | HandleCommand | AssistResponse
 
 __all__ = [
     "ParticipantError",
@@ -48,6 +60,9 @@ _RETRY_DELAY_NS = 100 * MS
 _MAX_DELAYS = 12
 #: Commands are published at least this long (session time) before they take effect.
 DEFAULT_LOOKAHEAD_NS = 30 * MS
+#: Corrections of a robot's pull the participant makes in one episode before treating the tip as
+#: lost (the trigger delays and the replanning that follow a tip that will not come onto target).
+MAX_ROBOT_CORRECTIONS = 3
 #: Session time without a change in the game (a pick, a turn, a placement, a release) after which
 #: the plan is given up and made anew from the game state: longer than any episode of the
 #: population (see docs/participant-model.md), so a normal episode never reaches it.
@@ -123,6 +138,9 @@ class SimulatedParticipant:
         self._held_seen_ns = 0
         self._delays = 0
         self._corrections = 0
+        self._robot_corrections = 0
+        self._responses: list[Output] = []  # made while gating, returned with the commands
+        self._response_seq = 0
         self._progress_mark: object = None
         self._progress_ns = 0
         self._stalled_trial: int | None = None
@@ -140,7 +158,7 @@ class SimulatedParticipant:
         elif event.kind == "mismatch" and event.object_id is not None:
             self._done_until.pop(event.object_id, None)
 
-    def update(self, state: GameState, t_ns: int) -> list[GazeSegment | TipSegment | HandleCommand]:
+    def update(self, state: GameState, t_ns: int) -> list[Output]:
         """Look at the game as it is at ``t_ns``; return the commands decided on since last time."""
         if not state.running:
             if self._trial is not None and self._pending:
@@ -150,7 +168,11 @@ class SimulatedParticipant:
         if state.trial != self._trial:
             self._start_trial(state, t_ns)
         self._supervise(state, t_ns)
-        return self._emit(state, t_ns)
+        out = self._emit(state, t_ns)
+        if self._responses:
+            out += self._responses
+            self._responses = []
+        return out
 
     # --- planning ------------------------------------------------------------------------------
 
@@ -197,6 +219,7 @@ class SimulatedParticipant:
         )
         self._install(plan)
         self._delays = 0
+        self._robot_corrections = 0
         if plan is not None:
             self.counters["picks_planned"] += 1
 
@@ -215,6 +238,7 @@ class SimulatedParticipant:
         self._held_seen = False
         self._delays = 0
         self._corrections = 0
+        self._robot_corrections = 0
 
     def _install(self, plan: Plan | None) -> None:
         self._plan = plan
@@ -298,8 +322,8 @@ class SimulatedParticipant:
 
     # --- emission ------------------------------------------------------------------------------
 
-    def _emit(self, state: GameState, t_ns: int) -> list[GazeSegment | TipSegment | HandleCommand]:
-        out: list[GazeSegment | TipSegment | HandleCommand] = []
+    def _emit(self, state: GameState, t_ns: int) -> list[Output]:
+        out: list[Output] = []
         earliest = t_ns + self.lookahead_ns
         blocked: set[type] = set()
         i = 0
@@ -405,6 +429,8 @@ class SimulatedParticipant:
             return "go"
         if self._game_behind(state, p.start_ns):
             return "delay"
+        if self._resist_robot(p, state, plan.target.id, t_ns):
+            return "wait"
         self._delays += 1
         self.counters["trigger_delays"] += 1
         if self._delays <= self.max_delays:
@@ -412,6 +438,54 @@ class SimulatedParticipant:
         self._restart_from_published(t_ns)
         self._plan_pick(state, t_ns, t_ns + self.lookahead_ns, retry=True)
         return "abort"
+
+    def _resist_robot(self, p: _Pending, state: GameState, target_id: str, t_ns: int) -> bool:
+        """The hand is on the target but the tip the game shows is not: an actuated tip has pulled
+        it away. Correct against the pull as a person does with visual feedback: after a reaction
+        time, a corrective movement of the hand by the error seen (target minus shown tip), timed
+        by the same Fitts' law as any reach; the trigger waits for it. True if a correction was
+        made (the pending action then waits for it)."""
+        target = Scene.from_state(state).by_id.get(target_id)
+        if target is None or state.tip_x_mm is None or state.tip_y_mm is None:
+            return False
+        if self._robot_corrections >= MAX_ROBOT_CORRECTIONS:
+            return False
+        last = self.tip_track.last
+        if last is None or any(isinstance(q.command, TipSegment) for q in self._pending):
+            return False  # a movement is still to come: nothing to correct yet
+        hand_then = self.tip_track.at(state.tip_t_ns if state.tip_t_ns is not None else state.t_ns)
+        shown = (state.tip_x_mm, state.tip_y_mm)
+        goal = (target.x_mm, target.y_mm)
+        if math.dist(hand_then[:2], goal) > _AIM_OK_MM or math.dist(shown, goal) <= _AIM_OK_MM:
+            return False  # the hand is off itself (an ordinary delay), or the tip is on target
+        start = max(last.end_ns, t_ns + self.lookahead_ns + round(self.params.hand_reaction_s * S))
+        here = self.tip_track.at(start)
+        to = (here[0] + goal[0] - shown[0], here[1] + goal[1] - shown[1], here[2])
+        duration = self._planner.reach_ns(here, to, target.size_mm)
+        act = start + duration + round(self.params.arrive_lead_min_s * S)
+        self._shift_from(self._pending.index(p), max(0, act - p.start_ns))  # the action waits for it
+        self._push(
+            TipSegment(
+                t_ns=0, start_ns=start, end_ns=start + duration, from_mm=here, to_mm=to, target_id=target_id
+            )
+        )
+        self._tip_end = (start + duration, to)
+        self._responses.append(
+            AssistResponse(
+                t_ns=t_ns,
+                seq=self._response_seq,
+                trial=state.trial,
+                kind="correction",
+                target_id=target_id,
+                error_mm=math.dist(shown, goal),
+                start_ns=start,
+                end_ns=start + duration,
+            )
+        )
+        self._response_seq += 1
+        self._robot_corrections += 1
+        self.counters["robot_corrections"] += 1
+        return True
 
     def _gate_release(self, p: _Pending, state: GameState, t_ns: int) -> str:
         plan = self._plan
@@ -431,6 +505,8 @@ class SimulatedParticipant:
         off_target = self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM
         if off_target and self._game_behind(state, p.start_ns):
             return "delay"
+        if off_target and self._resist_robot(p, state, plan.target.id, t_ns):
+            return "wait"
         if off_target and self._delays < self.max_delays:
             self._delays += 1
             self.counters["trigger_delays"] += 1

@@ -2,7 +2,8 @@
 
 It sees only ``game/state`` (as a person sees the screen) and ``game/events``, and publishes its true
 gaze, hand and finger actions as plans (``participant/gaze``, ``participant/tip``,
-``participant/handle``) that the simulated device backends sample.
+``participant/handle``) that the simulated device backends sample; with an actuated tip, also how it
+responded to the robot (``participant/response``).
 """
 
 from __future__ import annotations
@@ -12,14 +13,16 @@ from typing import Any
 from devices.participant.model import DEFAULT_LOOKAHEAD_NS, Population, SimulatedParticipant, load_population
 from runtime import keys
 from runtime.bus import Inbox, Publisher
-from runtime.messages import GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
+from runtime.messages import AssistResponse, GameEvent, GameState, GazeSegment, HandleCommand, TipSegment
 from runtime.role import RoleContext
 
 Publishers = dict[type, Publisher[Any]]
 
 
-def publish(pubs: Publishers, command: GazeSegment | TipSegment | HandleCommand) -> None:
-    pubs[type(command)].publish(command)
+def publish(pubs: Publishers, command: GazeSegment | TipSegment | HandleCommand | AssistResponse) -> None:
+    pub = pubs.get(type(command))
+    if pub is not None:  # a response is published in assisted sessions only
+        pub.publish(command)
 
 
 #: How long (real time) before it takes effect a command is published, at the least: long enough
@@ -52,6 +55,8 @@ def main(ctx: RoleContext) -> int:
             TipSegment: bus.publisher(keys.PARTICIPANT_TIP),
             HandleCommand: bus.publisher(keys.PARTICIPANT_HANDLE),
         }
+        if ctx.config.robot.assist is not None:
+            pubs[AssistResponse] = bus.publisher(keys.PARTICIPANT_RESPONSE)
         inbox: Inbox[GameState | GameEvent] = bus.inbox(keys.GAME_STATE, keys.GAME_EVENTS)
         bus.set_state("ready")
         while not ctx.stop.is_set():

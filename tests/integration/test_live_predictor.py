@@ -12,21 +12,14 @@ import pytest
 from predictor.agreement import offline_agreement
 from runtime.messages import GameState, IntentPrediction, ScreenGaze
 from runtime.recording import read_messages
-from tests.support.sessions import blockcopy, running_session, watching_status
+from tests.support.sessions import running_session, watching_status
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tmp = tmp_path_factory.mktemp("model")
-    sim = blockcopy(
-        "simulate", "--participants", "3", "--trials", "1", "--seed", "11", "--out", str(tmp / "sim")
-    )
-    assert sim.returncode == 0, sim.stderr[-2000:]
-    train = blockcopy("train", str(tmp / "sim"), "--out", str(tmp / "model"))
-    assert train.returncode == 0, train.stderr[-2000:]
-    return tmp / "model"
+def model(trained_model: Path) -> Path:
+    return trained_model
 
 
 def expected_candidates(

@@ -94,7 +94,7 @@ def with_value(key: str, index: int | None, value: float) -> dict[str, typing.An
     *parents, last = key.split(".")
     node = plain
     for part in parents:
-        node = node[part]
+        node = node.setdefault(part, {})  # an optional section left out of the defaults
     if index is None:
         node[last] = value
     else:
