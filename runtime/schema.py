@@ -82,7 +82,12 @@ def nodes_to_located(
     if isinstance(node, yaml.SequenceNode):
         items = [nodes_to_located(v, source, f"{path}[{i}]", constructor) for i, v in enumerate(node.value)]
         return Located(items, line)
-    if node.tag == _BOOL_TAG and not node.style and node.value.lower() not in ("true", "false"):
+    if (
+        isinstance(node, yaml.ScalarNode)
+        and node.tag == _BOOL_TAG
+        and not node.style
+        and node.value.lower() not in ("true", "false")
+    ):
         # YAML 1.2: only true and false are booleans; ``off``, ``no``, ``on``, ``yes`` are words
         # (``policy: off`` means the policy named off, not false).
         return Located(node.value, line)

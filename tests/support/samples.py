@@ -72,7 +72,9 @@ SAMPLES: list[m.Message] = [
         gaze_t_ns=1,
         reason="confident",
     ),
-    m.AssistResponse(t_ns=1, trial=0, kind="correction", target_id="cell/4", error_mm=40.0, start_ns=2, end_ns=3),
+    m.AssistResponse(
+        t_ns=1, trial=0, kind="correction", target_id="cell/4", error_mm=40.0, start_ns=2, end_ns=3
+    ),
     m.RobotTip(
         t_ns=1,
         hand_x_mm=10.0,

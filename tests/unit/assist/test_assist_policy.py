@@ -123,7 +123,7 @@ def test_a_changed_mind_restarts_the_dwell() -> None:
 
 def test_the_robot_goes_back_to_neutral_once_the_person_acts() -> None:
     policy = AssistPolicy(config("obey"))
-    (command,) = feed(policy, P, range(0, 500, 13))
+    (_command,) = feed(policy, P, range(0, 500, 13))
     assert policy.on_state(state(600 * MS)) is None  # nothing changed yet
     neutral = policy.on_state(state(700 * MS, held=True, present=(True, False, True, True)))
     assert neutral is not None and neutral.target_id is None and neutral.reason == "acted"

@@ -40,7 +40,8 @@ robot:
 design:
   participants: [P01, P02, P03, P04]
   trials_per_condition: 2
-roles: {recorder: , game: , optitrack: , eyetracker: , handle: , fusion: , participant: , predictor: , assist: }
+roles:
+  {recorder: , game: , optitrack: , eyetracker: , handle: , fusion: , participant: , predictor: , assist: }
 """
 
 
