@@ -30,6 +30,7 @@ from runtime.messages import (
 )
 from runtime.recording import RecordingError, RecordingWriter, SessionMetadata, trial_file_name
 from runtime.role import RoleContext
+from runtime.scene import SceneBuilder
 
 log = logging.getLogger(__name__)
 
@@ -146,7 +147,9 @@ class Recorder:
             config=cfg.to_json(),
             extra=cfg.recording_extra(control.trial),
         )
-        self.writer = RecordingWriter(path, meta, config_yaml=cfg.to_yaml())
+        self.writer = RecordingWriter(
+            path, meta, config_yaml=cfg.to_yaml(), scene=SceneBuilder.for_config(cfg)
+        )
         self.game_state_ns = None
         self.trial = control
         self.files.append(path)

@@ -15,6 +15,7 @@ from runtime.config import SessionConfig
 from runtime.keys import SessionKeys
 from runtime.messages import ClockOffset, Message, SessionEvent, encode
 from runtime.recording import RecordingWriter, SessionMetadata
+from runtime.scene import SceneBuilder
 from runtime.streams import ROLES, Stream, clock_stream
 
 MS = 1_000_000
@@ -89,7 +90,12 @@ class SimulatedBus:
         """Start recording a trial into ``path``."""
         cfg = self.config
         self.writer = RecordingWriter(
-            path, metadata, config_yaml=cfg.to_yaml(), chunk_size=CHUNK_BYTES, monotonic_ns=lambda: 0
+            path,
+            metadata,
+            config_yaml=cfg.to_yaml(),
+            chunk_size=CHUNK_BYTES,
+            monotonic_ns=lambda: 0,
+            scene=SceneBuilder.for_config(cfg),
         )
 
     def close(self) -> RecordingWriter:

@@ -23,6 +23,7 @@ from runtime import __version__
 from runtime.messages import MESSAGE_TYPES, SEQ_MAX, Message, encode, json_schema_bytes, schema_name
 from runtime.recording.errors import RecordingError
 from runtime.recording.metadata import CONFIG_ATTACHMENT, SESSION_METADATA, SUMMARY_METADATA, SessionMetadata
+from runtime.scene import SCENE_SCHEMAS, SceneBuilder, encode_scene, schema_bytes
 
 FLUSH_INTERVAL_NS = 200_000_000  # < 250 ms: what a crash may lose at most
 U64_MAX = 2**64 - 1  # MCAP's times
@@ -92,7 +93,8 @@ class RecordingWriter:
     """Writes one MCAP recording; a context manager. ``close`` twice is harmless.
 
     ``monotonic_ns`` times the periodic flush (at least every 200 ms of real time, so a crash
-    loses less than 250 ms of data).
+    loses less than 250 ms of data). With ``scene``, the Foxglove scene channels it makes from the
+    messages written (:mod:`runtime.scene`) are written alongside them.
     """
 
     path: Path
@@ -101,6 +103,7 @@ class RecordingWriter:
     chunk_size: int = 256 * 1024
     monotonic_ns: Callable[[], int] = time.monotonic_ns
     stats: dict[str, ChannelStats] = field(default_factory=dict)
+    scene: SceneBuilder | None = None
     fast_chunks: InitVar[bool] = True
 
     def __post_init__(self, fast_chunks: bool) -> None:
@@ -160,7 +163,25 @@ class RecordingWriter:
         channel = self._channel(key, type_name)
         self.stats[key].see(msg.seq)
         self._writer.add_message(channel, log_ns, payload, publish_time=publish_ns, sequence=msg.seq)
+        if self.scene is not None:
+            for topic, scene_msg in self.scene.observe(msg):
+                self._write_scene(topic, scene_msg, log_ns, publish_ns)
         self.maybe_flush()
+
+    def _write_scene(self, topic: str, message: dict[str, Any], log_ns: int, publish_ns: int) -> None:
+        """One scene message, on its channel in Foxglove's well-known schema."""
+        channel = self._channels.get(topic)
+        if channel is None:
+            name = SCENE_SCHEMAS[topic]
+            schema = self._writer.register_schema(name, "jsonschema", schema_bytes(name))
+            channel = self._channels[topic] = self._writer.register_channel(topic, "json", schema)
+            self.stats[topic] = ChannelStats()
+        stats = self.stats[topic]
+        seq = stats.messages
+        stats.see(seq)
+        self._writer.add_message(
+            channel, log_ns, encode_scene(message), publish_time=publish_ns, sequence=seq
+        )
 
     def write(self, key: str, msg: Message, log_time_ns: int) -> None:
         self.write_raw(key, type(msg).__name__, encode(msg), log_time_ns, msg)

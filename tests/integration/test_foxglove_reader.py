@@ -199,3 +199,43 @@ def test_truncated_recording_is_an_error(tmp_path: Path) -> None:
     assert code == 2, stderr
     assert summary is None
     assert "not a readable indexed MCAP file" in stderr
+
+
+def write_scene_recording(path: Path, corrupt: bool = False) -> int:
+    """The recording above with the scene channels a session writes; the scene messages' count.
+    ``corrupt``: one SceneUpdate loses an entity's required ``frame_id``, written by hand."""
+    from runtime.config import load_config_text
+    from runtime.scene import SceneBuilder, encode_scene
+
+    scene = SceneBuilder.for_config(load_config_text("{}", "<scene>"))
+    with RecordingWriter(path, {"session": KEYS.session}, scene=scene) as writer:
+        for seq in range(40):
+            writer.write(POSE_KEY, pose(seq), log_time_ns=pose(seq).t_ns)
+            state = game_state(seq)
+            writer.write(STATE_KEY, state, log_time_ns=state.t_ns)
+        if corrupt:
+            bad = scene.update(game_state(41))
+            del bad["entities"][0]["frame_id"]
+            channel = writer._channels["/scene/update"]
+            writer._writer.add_message(channel, 2_000_000_000, encode_scene(bad), 2_000_000_000, 999)
+    return sum(s.messages for k, s in writer.stats.items() if k.startswith("/scene/"))
+
+
+def test_scene_channels_validate_against_foxglove_own_schemas(tmp_path: Path) -> None:
+    path = tmp_path / "scene.mcap"
+    scene_messages = write_scene_recording(path)
+    code, summary, stderr = run_check(path)
+    assert code == 0, stderr
+    assert summary is not None and summary["invalid"] == 0
+    assert {"foxglove.SceneUpdate", "foxglove.FrameTransforms"} <= set(summary["schemas"])
+    # 40 states over 0.65 s at 10 Hz: one update and one set of transforms per 100 ms
+    assert summary["foxglove"]["foxglove.SceneUpdate"] == summary["foxglove"]["foxglove.FrameTransforms"]
+    assert sum(summary["foxglove"].values()) == scene_messages >= 12
+
+
+def test_a_scene_message_foxglove_cannot_draw_fails(tmp_path: Path) -> None:
+    path = tmp_path / "bad-scene.mcap"
+    write_scene_recording(path, corrupt=True)
+    code, summary, stderr = run_check(path)
+    assert code == 1 and summary is not None and summary["invalid"] >= 1
+    assert "not a valid foxglove.SceneUpdate" in stderr and "frame_id" in stderr

@@ -8,10 +8,14 @@
 // JSON Schema that ajv's draft 2020-12 validator compiles), that every channel's message encoding
 // is "json", and that every message's data is UTF-8 JSON that validates against its channel's
 // schema. It also checks that the messages it read agree with the file's Statistics record.
+// A channel whose schema is one of Foxglove's well-known types (a name "foxglove.X") is also
+// checked against that type's official schema from the @foxglove/schemas package (not the copy
+// the file carries): its schema must be the official one, and every message must validate.
 //
 // Prints one JSON line on stdout:
 //   {"channels": n, "messages": n, "invalid": n, "schemas": [names], "statistics_message_count": n,
-//    "chunk_compression": [names], "metadata": n, "attachments": n}
+//    "chunk_compression": [names], "metadata": n, "attachments": n,
+//    "foxglove": {"foxglove.X": messages checked against the official schema}}
 // Exit 0: every check passed. Exit 1: the file opens but some check failed (the first few errors
 // on stderr). Exit 2: usage error, or the file cannot be read as an indexed MCAP file (not MCAP,
 // truncated, no summary section); no summary line is printed then.
@@ -22,6 +26,8 @@ import { basename } from "node:path";
 import { McapIndexedReader } from "@mcap/core";
 import * as zstd from "@foxglove/wasm-zstd";
 import Ajv2020 from "ajv/dist/2020.js";
+import { isDeepStrictEqual } from "node:util";
+import foxgloveSchemas from "@foxglove/schemas/jsonschema.js";
 
 const MAX_REPORTED_ERRORS = 10;
 const SCHEMA_ENCODING = "jsonschema";
@@ -152,6 +158,29 @@ async function checkFile(path) {
       logger: { log: console.error, warn: console.error, error: console.error },
     });
     const validators = checkChannels(reader, ajv, problems);
+    // Foxglove's well-known types: the official schema of each, by channel.
+    const official = new Map();
+    const officialChecked = {};
+    for (const [id, channel] of reader.channelsById) {
+      const schema = reader.schemasById.get(channel.schemaId);
+      if (schema === undefined || !schema.name.startsWith("foxglove.")) continue;
+      const body = foxgloveSchemas[schema.name.slice("foxglove.".length)];
+      if (body === undefined) {
+        problems.add(`channel ${id} (${channel.topic}): ${schema.name} is not a Foxglove well-known schema`);
+        continue;
+      }
+      let embedded = null;
+      try {
+        embedded = parseJson(schema.data);
+      } catch {
+        // reported by checkChannels
+      }
+      if (!isDeepStrictEqual(embedded, body)) {
+        problems.add(`channel ${id} (${channel.topic}): its ${schema.name} schema is not @foxglove/schemas' own`);
+      }
+      official.set(id, { name: schema.name, validate: ajv.compile(body) });
+      officialChecked[schema.name] = 0;
+    }
 
     let messages = 0;
     let invalid = 0;
@@ -180,6 +209,14 @@ async function checkFile(path) {
         } else if (!validate(value)) {
           invalid += 1;
           problems.add(`${where}: does not match its schema: ${describeAjvErrors(validate.errors)}`);
+        }
+        const foxglove = official.get(message.channelId);
+        if (foxglove !== undefined) {
+          officialChecked[foxglove.name] += 1;
+          if (!foxglove.validate(value)) {
+            invalid += 1;
+            problems.add(`${where}: not a valid ${foxglove.name}: ${describeAjvErrors(foxglove.validate.errors)}`);
+          }
         }
       }
     } catch (err) {
@@ -222,6 +259,7 @@ async function checkFile(path) {
         statistics_message_count: statistics === undefined ? null : Number(statistics.messageCount),
         metadata,
         attachments,
+        foxglove: officialChecked,
       },
       problems,
     };

@@ -98,7 +98,9 @@ def test_a_cut_anywhere_salvages_a_prefix_or_exits_2(
         assert salvaged == original[: len(salvaged)]
         whole_chunks = max((n for end, n in chunk_ends if end <= cut), default=0)
         assert len(salvaged) >= whole_chunks  # every chunk the cut left whole, and maybe more
-        assert len(list(read_messages(out))) == len(salvaged)  # every message valid against its schema
+        # every message valid against its schema (read_messages reads ours, not the Foxglove scene's)
+        ours = [r for r in salvaged if not r[0].startswith("/scene/")]
+        assert len(list(read_messages(out))) == len(ours)
         with out.open("rb") as f:
             names = [m.name for m in make_reader(f).iter_metadata()]
         assert RECOVERY_METADATA in names

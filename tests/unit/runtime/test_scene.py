@@ -1,0 +1,98 @@
+"""The Foxglove scene made from a session's messages: what is drawn, in which frame, how often."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+from runtime.config import load_config_text
+from runtime.messages import GameObject, GameState, HeldPiece, RigidBodyPose, ScreenGaze
+from runtime.scene import SCENE_LIFETIME_NS, SCENE_PERIOD_NS, SceneBuilder
+
+MS = 1_000_000
+
+
+def state(t_ns: int, held: bool = False) -> GameState:
+    objects = [
+        GameObject(id="stock/0", kind="stock", block_type=0, orientation=1, x_mm=80, y_mm=160, size_mm=65),
+        GameObject(
+            id="stock/1",
+            kind="stock",
+            block_type=1,
+            orientation=0,
+            x_mm=245,
+            y_mm=160,
+            size_mm=65,
+            present=False,
+        ),
+        GameObject(id="cell/0", kind="cell", block_type=2, orientation=3, x_mm=415, y_mm=133, size_mm=65),
+        GameObject(
+            id="cell/1",
+            kind="cell",
+            block_type=3,
+            orientation=0,
+            x_mm=492,
+            y_mm=133,
+            size_mm=65,
+            complete=True,
+        ),
+    ]
+    return GameState(
+        t_ns=t_ns,
+        trial=0,
+        running=True,
+        objects=objects,
+        held=HeldPiece(block_type=2, orientation=3, from_id="stock/2") if held else None,
+        gripper="closed" if held else "open",
+        gripper_progress=1.0,
+        tip_x_mm=300.0,
+        tip_y_mm=200.0,
+        placed=1,
+        to_place=19,
+    )
+
+
+def builder() -> SceneBuilder:
+    return SceneBuilder.for_config(load_config_text("{}", "<scene>"))
+
+
+def test_ten_a_second_of_game_time_whatever_the_state_rate() -> None:
+    scene = builder()
+    made = [t for t in range(0, 2000, 16) if scene.observe(state(t * MS))]
+    assert len(made) == 20
+    assert all(b - a in (96, 112) for a, b in pairwise(made))
+
+
+def test_what_the_scene_draws() -> None:
+    scene = builder()
+    scene.observe(ScreenGaze(t_ns=1, x_mm=100.0, y_mm=120.0, valid=True, on_screen=True))
+    scene.observe(
+        RigidBodyPose(
+            t_ns=1,
+            device_t_ns=0,
+            frame_number=1,
+            body_id=1,
+            body_name="robot",
+            position_m=(0.1, 1.2, 0.5),
+            orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
+            mean_error_m=0.0,
+            valid=True,
+        )
+    )
+    ((_, update), (_, transforms)) = scene.observe(state(5 * MS, held=True))
+    ids = [e["id"] for e in update["entities"]]
+    assert ids == ["screen", "stock/0", "cell/0", "cell/1", "tip", "gaze"]  # the empty slot is not drawn
+    by_id = {e["id"]: e for e in update["entities"]}
+    assert all(
+        e["frame_id"] == "screen" and e["lifetime"]["nsec"] == SCENE_LIFETIME_NS for e in by_id.values()
+    )
+    assert by_id["cell/0"]["cubes"][0]["color"]["a"] < by_id["cell/1"]["cubes"][0]["color"]["a"]
+    assert by_id["stock/0"]["cubes"][0]["pose"]["position"]["x"] == 0.08  # screen metres
+    assert len(by_id["tip"]["cubes"]) == 1  # the held piece
+    assert update["entities"][0]["timestamp"] == {"sec": 0, "nsec": 5 * MS}
+    frames = [(t["parent_frame_id"], t["child_frame_id"]) for t in transforms["transforms"]]
+    assert frames == [("world", "screen"), ("world", "robot"), ("robot", "tip")]
+    assert transforms["transforms"][1]["translation"] == {"x": 0.1, "y": 1.2, "z": 0.5}
+    # a lost gaze is no longer drawn
+    scene.observe(ScreenGaze(t_ns=2, x_mm=None, y_mm=None, valid=False, on_screen=False))
+    ((_, update), _) = scene.observe(state(5 * MS + SCENE_PERIOD_NS))
+    assert "gaze" not in [e["id"] for e in update["entities"]]
