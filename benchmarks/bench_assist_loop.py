@@ -16,34 +16,18 @@ every change of the predicted candidate (many commands to measure), and prints f
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_predictor import blockcopy, percentiles, train  # the same session helpers
+
 from runtime.messages import AssistCommand, IntentPrediction, RobotTip
 from runtime.recording import read_messages
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def blockcopy(*args: str) -> None:
-    env = dict(os.environ, SDL_VIDEODRIVER="dummy")
-    subprocess.run(
-        [sys.executable, "-m", "blockcopy.cli", *args],
-        cwd=REPO,
-        env=env,
-        check=True,
-        stdout=subprocess.DEVNULL,
-    )
-
-
-def percentiles(values: np.ndarray) -> str:
-    p50, p99, top = np.percentile(values, [50, 99, 100])
-    return f"p50 {p50:.2f}  p99 {p99:.2f}  max {top:.2f}"
 
 
 def main() -> int:
@@ -56,13 +40,7 @@ def main() -> int:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        model = args.model
-        if model is None:
-            blockcopy(
-                "simulate", "--participants", "4", "--trials", "1", "--seed", "3", "--out", str(tmp / "sim")
-            )
-            blockcopy("train", str(tmp / "sim"), "--out", str(tmp / "model"))
-            model = tmp / "model"
+        model = args.model or train(tmp)
         settings = {
             "roles.predictor.model": model,
             "session.time_scale": args.time_scale,
