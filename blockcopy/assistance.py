@@ -177,7 +177,9 @@ def markdown(result: dict[str, Any], policies: Sequence[str]) -> str:
                 continue
             text = _fmt(cell["mean"])
             if policy != base and "diff" in cell:
-                text += f" ({cell['diff']:+.2f}, p {_fmt(cell['p'], 3)})"
+                p = cell["p"]
+                shown = "< 0.001" if isinstance(p, float) and p < 0.001 else _fmt(p, 3)
+                text += f" ({cell['diff']:+.2f}, p {shown})"
             cells.append(text)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     inc = result["incomplete"]
