@@ -61,9 +61,9 @@ class TrialMeasures:
     on_intent: float  # share of the commands aimed at the participant's own target (nan: none)
 
 
-def _intent_at(segments: list[tuple[int, int, str]], t_ns: int) -> str | None:
-    """The participant's target at ``t_ns``: that of the reach under way, else of the next one."""
-    ends = [end for _, end, _ in segments]
+def _intent_at(segments: list[tuple[int, int, str]], ends: list[int], t_ns: int) -> str | None:
+    """The participant's target at ``t_ns``: that of the reach under way, else of the next one
+    (``ends``: the segments' end times, in order)."""
     i = bisect_left(ends, t_ns)
     return segments[i][2] if i < len(segments) else None
 
@@ -88,7 +88,8 @@ def measure_trial(path: Path) -> TrialMeasures:
         (s.start_ns, s.end_ns, s.target_id) for s in rec.of(keys.PARTICIPANT_TIP) if s.target_id is not None
     )
     acted = [c for c in rec.of(keys.ASSIST_COMMAND) if c.target_id is not None]
-    on_intent = [c.target_id == _intent_at(segments, c.t_ns) for c in acted]
+    ends = [end for _, end, _ in segments]
+    on_intent = [c.target_id == _intent_at(segments, ends, c.t_ns) for c in acted]
     return TrialMeasures(
         participant=meta.participant,
         trial=meta.trial_name,
