@@ -59,6 +59,16 @@ def cmd_join(args: argparse.Namespace) -> int:
     return run(args.role, args.session_json)
 
 
+def cmd_control(args: argparse.Namespace) -> int:
+    from blockcopy.control import control_main
+
+    text = " ".join(args.text)
+    if args.action == "annotate" and not text.strip():
+        print("blockcopy control: annotate needs the text to record", file=sys.stderr)
+        return EXIT_CONFIG
+    return control_main(args.session, args.action, text, args.timeout)
+
+
 def cmd_assist_compare(args: argparse.Namespace) -> int:
     from blockcopy.assistance import compare_main
 
@@ -121,6 +131,17 @@ def build_parser() -> argparse.ArgumentParser:
     join.add_argument("role")
     join.add_argument("session_json", type=Path, help="the session.json the launcher wrote")
     join.set_defaults(func=cmd_join)
+
+    ctl = sub.add_parser(
+        "control",
+        help="pause, resume or redo a running session's trial, abort it, annotate it",
+        description="The experimenter's controls (docs/foxglove.md), each recorded on launcher/events.",
+    )
+    ctl.add_argument("session", help="the session's session.json, its directory, or its id")
+    ctl.add_argument("action", choices=["pause", "resume", "redo", "abort", "annotate", "status"])
+    ctl.add_argument("text", nargs="*", help="the annotation, or why (recorded with the request)")
+    ctl.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the launcher's answer")
+    ctl.set_defaults(func=cmd_control)
 
     sim = sub.add_parser("simulate", help="a whole simulated study in one process, as fast as it goes")
     sim.add_argument("--participants", type=int, default=16)

@@ -95,13 +95,18 @@ class BlockCopyGame:
         self._pending_release: _Release | None = None
         self._drop_cell: int | None = None  # where the piece goes when opening ends; None: mismatch
         self._events: list[GameEvent] = []
+        self._paused_ns: int | None = None  # the experimenter's pause began (session ns)
 
     # --- queries ------------------------------------------------------------------------------
 
     @property
     def running(self) -> bool:
-        """Started and not yet complete."""
-        return self._started and not self._finished
+        """Started, not yet complete, and not paused."""
+        return self._started and not self._finished and self._paused_ns is None
+
+    @property
+    def paused(self) -> bool:
+        return self._paused_ns is not None
 
     @property
     def finished(self) -> bool:
@@ -147,6 +152,28 @@ class BlockCopyGame:
             self._started = True
             self._now_ns = max(self._now_ns, t_ns)
             self._emit("trial_start", t_ns)
+        return self._drain()
+
+    def pause(self, t_ns: int) -> list[GameEvent]:
+        """Hold the trial at ``t_ns`` (the experimenter's pause; emits ``paused``): what was due
+        by then finishes, then nothing moves and input is ignored until :meth:`resume`."""
+        if self.running:
+            self._advance(t_ns)
+            self._paused_ns = max(t_ns, self._now_ns)
+            self._emit("paused", self._paused_ns)
+        return self._drain()
+
+    def resume(self, t_ns: int) -> list[GameEvent]:
+        """Go on from a pause (emits ``resumed``): a gripper animation that the pause cut into
+        takes the rest of its time from here."""
+        paused_ns = self._paused_ns
+        if paused_ns is not None:
+            t_ns = max(t_ns, paused_ns)
+            if self._gripper in ("closing", "opening"):
+                self._anim_start_ns += t_ns - paused_ns
+            self._paused_ns = None
+            self._now_ns = max(self._now_ns, t_ns)
+            self._emit("resumed", t_ns)
         return self._drain()
 
     def step(self, t_ns: int) -> list[GameEvent]:
@@ -249,7 +276,9 @@ class BlockCopyGame:
     # --- animations ---------------------------------------------------------------------------
 
     def _advance(self, t_ns: int) -> None:
-        """Finish, in time order, every animation due by ``t_ns``."""
+        """Finish, in time order, every animation due by ``t_ns`` (by the pause, while paused)."""
+        if self._paused_ns is not None:
+            t_ns = min(t_ns, self._paused_ns)
         while self._gripper in ("closing", "opening"):
             end_ns = self._anim_start_ns + self.params.gripper_ns
             if end_ns > t_ns:

@@ -105,6 +105,13 @@ class GameRole:
             elif control.command == "end_trial" and self.runner.active:
                 self.runner.end_trial()
                 self.screenshot(control.trial)
+            elif control.command == "abandon_trial" and self.runner.active:
+                self.runner.end_trial()
+                log.info("trial %d abandoned, to be redone", control.trial)
+            elif control.command == "pause_trial":
+                self.runner.pause(self.ctx.clock.now_ns())
+            elif control.command == "resume_trial":
+                self.runner.resume(self.ctx.clock.now_ns())
 
     def show_detail(self) -> None:
         detail = self.runner.detail()

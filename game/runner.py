@@ -104,6 +104,15 @@ class TrialRunner:
     def end_trial(self) -> None:
         self.active = False
 
+    def pause(self, t_ns: int) -> None:
+        """The experimenter's pause (:meth:`game.engine.BlockCopyGame.pause`)."""
+        if self.active and self.engine is not None:
+            self._emit(self.engine.pause(t_ns))
+
+    def resume(self, t_ns: int) -> None:
+        if self.active and self.engine is not None:
+            self._emit(self.engine.resume(t_ns))
+
     def feed(self, inputs: Sequence[Input], now_s: float | None = None, now_ns: int | None = None) -> None:
         """Apply ``inputs`` in ``t_ns`` order, publishing the events they cause.
 
@@ -189,6 +198,8 @@ class TrialRunner:
             return f"ended trial {engine.trial}"
         if engine.finished:
             return f"trial {engine.trial} complete"
+        if engine.paused:
+            return f"trial {engine.trial} paused, placed {engine.placed}/{self.params.to_place}"
         return f"trial {engine.trial} placed {engine.placed}/{self.params.to_place}"
 
     def _highlight(self, engine: BlockCopyGame) -> str | None:

@@ -28,7 +28,7 @@ from runtime.messages import (
     ahead_of_clock,
     decode,
 )
-from runtime.recording import RecordingError, RecordingWriter, SessionMetadata, trial_file_name
+from runtime.recording import ABANDONED_DIR, RecordingError, RecordingWriter, SessionMetadata, trial_file_name
 from runtime.role import RoleContext
 from runtime.scene import SceneBuilder
 
@@ -163,6 +163,22 @@ class Recorder:
             log.info("closed %s: %d channels, %d gaps", self.writer.path, len(summary), gaps)
             self.writer = None
 
+    def abandon(self) -> None:
+        """Close the trial's file and move it to ``abandoned/`` (the trial is to be redone): kept,
+        never overwritten, and out of the way of the study's readers and of the trial's new file."""
+        writer = self.writer
+        self.close()
+        if writer is None:
+            return
+        folder = self.ctx.session_dir / ABANDONED_DIR
+        folder.mkdir(exist_ok=True)
+        k = 1
+        while (target := folder / f"{writer.path.stem}.attempt{k}.mcap").exists():
+            k += 1
+        writer.path.rename(target)
+        self.files = [target if f == writer.path else f for f in self.files]
+        log.info("trial abandoned (to be redone): %s moved to %s", writer.path.name, target)
+
     def write(self, key: str, payload: bytes, recv_ns: int) -> tuple[str, str] | None:
         """Validate and write one sample; if it was not written, return the fault kind and why."""
         if not key.startswith(self.prefix):
@@ -221,6 +237,9 @@ def main(ctx: RoleContext) -> int:
                     catch_up(inbox, recorder, meter, bus, control.t_ns)
                     recorder.close()
                     bus.set_state("running", f"closed {control.trial}")
+                elif control.command == "abandon_trial":
+                    recorder.abandon()
+                    bus.set_state("running", f"abandoned {control.trial}")
             if ctx.stop.is_set():
                 drain(inbox, recorder, meter, bus)
                 break

@@ -379,6 +379,11 @@ class Bus:
             self.send_status()
 
     # --- data ---
+    def serve(self, key: str, on_query: Callable[[zenoh.Query], None]) -> None:
+        """Answer the queries on ``key`` (``on_query`` runs on zenoh's thread: keep it short);
+        undeclared when the bus closes."""
+        self._declared.append(self.session.declare_queryable(key, on_query))
+
     def publisher(self, stream: Stream[M], block: bool = True) -> Publisher[M]:
         """A publisher of ``stream``'s messages, on its data key ``bc/<session>/<role>/<stream>``."""
         return Publisher(self, self.keys.data(*stream), stream.type, block)

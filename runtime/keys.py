@@ -81,6 +81,11 @@ class SessionKeys:
         return f"{self.prefix}/@control"
 
     @property
+    def request(self) -> str:
+        """The launcher's queryable for the experimenter's requests (pause, redo, annotate ...)."""
+        return f"{self.prefix}/@request"
+
+    @property
     def clock(self) -> str:
         """The launcher's clock queryable: replies with its host time in ns."""
         return f"{self.prefix}/@clock"

@@ -33,6 +33,7 @@ from runtime import keys
 from runtime.bus import Bus, BusSettings, Publisher
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig
+from runtime.experimenter import ExperimenterDesk, RedoTrial, SessionAborted
 from runtime.keys import SessionKeys
 from runtime.messages import (
     GameEvent,
@@ -40,6 +41,7 @@ from runtime.messages import (
     RoleStatus,
     SessionControl,
     SessionEvent,
+    SessionEventKind,
 )
 from runtime.role import SessionInfo
 from runtime.security import client_security
@@ -51,6 +53,8 @@ log = logging.getLogger(__name__)
 
 STOP_GRACE_S = 3.0
 POLL_S = 0.02
+#: Between a trial's last event and the command that closes its file: the event reaches the recorder.
+END_SETTLE_S = 0.25
 KILL_GRACE_S = 1.5
 #: Real seconds a replayed trial may wait, without any role taking in a sample, for its roles to take
 #: in every replayed sample (fusion and the game can be far behind on a loaded machine).
@@ -131,6 +135,7 @@ class Launcher:
         self.restarts: dict[str, int] = {}
         self.trial_command: Callable[[str], SessionControl] | None = None
         self.judge = HangJudge(s.hang_timeout_s)
+        self.desk = ExperimenterDesk(self._send_trial_command, self._record_request, time.monotonic)
 
     # --- processes ---
     def spawn(self, role: str) -> None:
@@ -235,6 +240,13 @@ class Launcher:
         assert self.control is not None
         self.control.publish(msg)
 
+    def _send_trial_command(self, kind: str) -> None:
+        if self.trial_command is not None:
+            self.send(self.trial_command(kind))
+
+    def _record_request(self, kind: SessionEventKind, detail: str) -> None:
+        self.publish_event(kind, "experimenter", detail=detail)
+
     def stop_all(self, control: Publisher[SessionControl] | None) -> None:
         if control is not None:
             try:
@@ -282,9 +294,13 @@ class Launcher:
         start = time.monotonic()
         while not predicate():
             self.check_processes()
+            self.desk.serve()
             if self.interrupted.is_set():
                 raise KeyboardInterrupt
-            if time.monotonic() > (since() if since is not None else start) + timeout_s:
+            if (
+                time.monotonic()
+                > self.desk.progress_since(since() if since is not None else start) + timeout_s
+            ):
                 idle = " without progress" if since is not None else ""
                 raise SessionFailed(f"timed out after {timeout_s:.0f} s{idle} waiting for {what}")
             asleep = time.monotonic()
@@ -308,14 +324,16 @@ class Launcher:
                 bus.subscribe_key(bus.keys.all_status, RoleStatus, self.on_status)
                 bus.subscribe(keys.GAME_STATE, self.on_state)
                 bus.subscribe(keys.GAME_EVENTS, self.events.put)
+                bus.serve(bus.keys.request, self.desk.on_query)
                 for stream in (keys.INTENT_PICK, keys.INTENT_PLACE):
                     bus.subscribe(stream, self.board.update_prediction)
                 try:
                     self.start_roles()
                     bus.set_state("running")
-                    for index, trial in enumerate(self.config.session.trials):
-                        self.run_trial(index, trial.name, trial.seed, trial.practice)
-                        self.board.completed += 1
+                    self.run_trials()
+                except SessionAborted as err:
+                    self.failures.append(f"aborted by the experimenter ({err})")
+                    self.end_aborted_trial()
                 except KeyboardInterrupt:
                     self.failures.append("interrupted by a signal")
                     log.warning("interrupted: stopping every role")
@@ -432,6 +450,58 @@ class Launcher:
 
         return since
 
+    def run_trials(self) -> None:
+        trials = self.config.session.trials
+        index = 0
+        while index < len(trials):
+            trial = trials[index]
+            try:
+                self.run_trial(index, trial.name, trial.seed, trial.practice)
+            except RedoTrial:
+                self.abandon_trial(index)
+                continue
+            finally:
+                self.desk.end_trial()
+            self.board.completed += 1
+            index += 1
+
+    def abandon_trial(self, index: int) -> None:
+        """End a trial that is to be redone: the game stops it, the recorder closes its file and
+        moves it to ``abandoned/``; the trial then runs again from its start."""
+        command = self.trial_command
+        assert command is not None
+        self.desk.end_trial()
+        self.publish_event("trial_end", detail=f"{self.config.session.trials[index].name} (to be redone)")
+        time.sleep(END_SETTLE_S)  # the events reach the recorder before the file closes
+        self.send(command("abandon_trial"))
+        self.trial_command = None
+        if "recorder" in self.config.roles.enabled():
+            self.wait_until(
+                lambda: self.board.detail_of("recorder") == f"abandoned {index}",
+                10.0,
+                "the recorder to close",
+            )
+
+    def end_aborted_trial(self) -> None:
+        """The experimenter aborted the session: close the running trial's file with what it has
+        (and the abort's event in it) before every role stops."""
+        command, self.trial_command = self.trial_command, None
+        if command is None:
+            return
+        self.publish_event("trial_end", detail="aborted")
+        time.sleep(END_SETTLE_S)
+        self.send(command("end_trial"))
+        if "recorder" in self.config.roles.enabled():
+            index = command("end_trial").trial
+            try:
+                self.wait_until(
+                    lambda: self.board.detail_of("recorder") == f"closed {index}",
+                    10.0,
+                    "the recorder to close",
+                )
+            except SessionFailed as err:  # stop_all still lets it finish the file
+                log.warning("after the abort: %s", err)
+
     def run_trial(self, index: int, name: str, seed: int, practice: bool) -> None:
         control = self.control
         assert control is not None
@@ -466,6 +536,7 @@ class Launcher:
         start = command("start_trial")
         start_ns = start.t_ns
         control.publish(start)
+        self.desk.start_trial(index)
         if cfg.roles.game is not None and cfg.session.duration_s is None:
             # A loaded machine makes a trial take longer, in session time too (the roles get less CPU
             # per session second); only a trial that stops placing is abandoned.
@@ -491,7 +562,8 @@ class Launcher:
                 self.wait_until(
                     drained, REPLAY_DRAIN_S, "the replayed samples to be taken in", since=progress
                 )
-        time.sleep(0.2)  # let the last samples of the trial reach the recorder
+        self.desk.end_trial()
+        time.sleep(END_SETTLE_S)  # let the last samples of the trial reach the recorder
         self.trial_command = None
         self.publish_event("trial_end", detail=name)
         time.sleep(0.05)

@@ -62,6 +62,8 @@ Int64: TypeAlias = Annotated[int, msgspec.Meta(ge=INT64_MIN, le=INT64_MAX)]
 Count: TypeAlias = Annotated[int, msgspec.Meta(ge=0, le=INT64_MAX)]
 #: A trial's index from 0; the game's idle state between trials has trial -1.
 Trial: TypeAlias = Annotated[int, msgspec.Meta(ge=-1, le=INT64_MAX)]
+#: Free text from a person (an annotation): a few paragraphs at most.
+Text: TypeAlias = Annotated[str, msgspec.Meta(max_length=4000)]
 Mm: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_MM, le=MAX_ABS_MM)]
 Metres: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_M, le=MAX_ABS_M)]
 Unitless: TypeAlias = Annotated[float, msgspec.Meta(ge=-MAX_ABS_UNITLESS, le=MAX_ABS_UNITLESS)]
@@ -234,7 +236,9 @@ class GameState(Message, frozen=True, kw_only=True):
     tip_t_ns: TimeNs | None = None
 
 
-GameEventKind: TypeAlias = Literal["trial_start", "pick", "place", "mismatch", "rotate", "trial_complete"]
+GameEventKind: TypeAlias = Literal[
+    "trial_start", "pick", "place", "mismatch", "rotate", "trial_complete", "paused", "resumed"
+]
 
 
 class GameEvent(Message, frozen=True, kw_only=True):
@@ -401,7 +405,20 @@ class RobotTip(Message, frozen=True, kw_only=True):
 # --- session ---------------------------------------------------------------------------------
 
 SessionEventKind: TypeAlias = Literal[
-    "session_start", "trial_start", "trial_end", "role_died", "role_hung", "role_restarted", "session_end"
+    "session_start",
+    "trial_start",
+    "trial_end",
+    "role_died",
+    "role_hung",
+    "role_restarted",
+    "session_end",
+    # the experimenter's controls (``blockcopy control``, the live view's services): who asked is
+    # in ``role`` (``experimenter`` or ``viewer``), what and why in ``detail``
+    "paused",
+    "resumed",
+    "trial_redo",
+    "aborted",
+    "annotation",
 ]
 
 
@@ -458,14 +475,47 @@ class SessionControl(Message, frozen=True, kw_only=True):
     """The launcher's commands to every role, on ``bc/<session>/@control``.
 
     ``prepare_trial`` opens the recorder's file for the trial; ``start_trial`` starts it in the
-    game; ``end_trial`` closes the file; ``stop`` ends every role.
+    game; ``end_trial`` closes the file; ``stop`` ends every role. The experimenter's controls:
+    ``pause_trial`` and ``resume_trial`` hold and continue the game (and the simulated
+    participant); ``abandon_trial`` ends a trial that is to be redone: the game stops it and the
+    recorder closes its file and moves it to ``abandoned/``, which readers of a study skip.
     """
 
-    command: Literal["prepare_trial", "start_trial", "end_trial", "stop"]
+    command: Literal[
+        "prepare_trial", "start_trial", "end_trial", "stop", "pause_trial", "resume_trial", "abandon_trial"
+    ]
     trial: Trial = 0
     trial_name: str = ""
     seed: Count = 0
     practice: bool = False
+
+
+ExperimenterCommand: TypeAlias = Literal["pause", "resume", "redo", "abort", "annotate", "status"]
+
+
+class ExperimenterRequest(Message, frozen=True, kw_only=True):
+    """A request of the experimenter's to the launcher: a query on ``bc/<session>/@request``.
+
+    ``pause`` and ``resume`` the running trial; ``redo`` it (it ends, its file is kept under
+    ``abandoned/``, and it starts again from the start); ``abort`` the session (the trial's file
+    is closed, every role stops); ``annotate`` with ``text``, recorded on ``launcher/events``;
+    ``status``: only the reply. ``text`` is the annotation, or why (recorded with the others).
+    ``client``: who asked (a terminal's user and host, a Foxglove client), as recorded.
+    """
+
+    command: ExperimenterCommand
+    text: Text = ""
+    client: Text = ""
+
+
+class ExperimenterReply(Message, frozen=True, kw_only=True):
+    """The launcher's answer to an :class:`ExperimenterRequest`: done or refused, and why;
+    the trial (``-1``: none runs) and whether it is paused, after the request."""
+
+    accepted: bool
+    detail: str = ""
+    trial: Int64 = -1
+    paused: bool = False
 
 
 #: Every message type, by its schema name (the MCAP schema name is ``blockcopy.<Name>``).
@@ -491,6 +541,8 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         ClockOffset,
         RoleStatus,
         SessionControl,
+        ExperimenterRequest,
+        ExperimenterReply,
     )
 }
 

@@ -11,7 +11,15 @@ Foxglove's panels draw a channel when its schema is one they know, matched by it
   tip (with an actuated robot), the gaze point, and the predicted candidate with its probability;
 - ``/scene/transforms`` (``foxglove.FrameTransforms``): ``world`` (motion capture) → ``screen``
   (from the config's screen pose), ``world`` → ``robot`` (the newest pose) and ``robot`` →
-  ``tip`` (the config's tip offset), so the 3D panel shows where the person holds the robot.
+  ``tip`` (the config's tip offset), so the 3D panel shows where the person holds the robot;
+- ``/scene/intent`` (``blockcopy.scene.Intent``, a plot panel's): the action about to be taken,
+  the predicted candidate, its probability, the gaze's distance to it, and every candidate's
+  probability by a plot-path-safe name (``pick.stock_1``, ``place.cell_7``);
+- ``/scene/events`` (``blockcopy.scene.Event``, a state transitions panel's), as they happen: the
+  game's events and the launcher's (trial start and end, pause, redo, annotations, failures).
+
+Their topics are the same in every session (the data topics carry the session id), so one
+layout (``docs/foxglove/blockcopy-layout.json``) opens every recording and every live view.
 
 The ``screen`` frame is the screen's: x right and y down along it in metres, z towards the
 viewer (the tip is drawn ``z_mm`` in front). The schemas are the official ones of the
@@ -30,6 +38,7 @@ import numpy as np
 
 from runtime.geometry import matrix_to_quat
 from runtime.messages import (
+    GameEvent,
     GameObject,
     GameState,
     IntentPrediction,
@@ -37,6 +46,7 @@ from runtime.messages import (
     RigidBodyPose,
     RobotTip,
     ScreenGaze,
+    SessionEvent,
 )
 
 #: Session time between two scene messages: 10 Hz.
@@ -45,9 +55,13 @@ SCENE_PERIOD_NS = 100_000_000
 SCENE_LIFETIME_NS = 250_000_000
 SCENE_UPDATE_TOPIC = "/scene/update"
 SCENE_TRANSFORMS_TOPIC = "/scene/transforms"
+SCENE_INTENT_TOPIC = "/scene/intent"
+SCENE_EVENTS_TOPIC = "/scene/events"
 SCENE_SCHEMAS = {
     SCENE_UPDATE_TOPIC: "foxglove.SceneUpdate",
     SCENE_TRANSFORMS_TOPIC: "foxglove.FrameTransforms",
+    SCENE_INTENT_TOPIC: "blockcopy.scene.Intent",
+    SCENE_EVENTS_TOPIC: "blockcopy.scene.Event",
 }
 SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
 #: The four block types' colours (RGBA 0..1), as the game draws their dark half.
@@ -55,10 +69,63 @@ BLOCK_COLOURS = ((0.15, 0.15, 0.15), (0.35, 0.35, 0.75), (0.75, 0.35, 0.35), (0.
 MM = 1e-3
 
 
+_TIME_SCHEMA = {
+    "type": "object",
+    "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}},
+    "required": ["sec", "nsec"],
+}
+_PROBABILITIES = {"type": "object", "additionalProperties": {"type": "number", "minimum": 0, "maximum": 1}}
+#: The schemas of our own plot and event channels (Foxglove reads them by their fields).
+OWN_SCHEMAS: dict[str, dict[str, Any]] = {
+    "blockcopy.scene.Intent": {
+        "title": "blockcopy.scene.Intent",
+        "description": "The prediction for the action about to be taken, for a plot panel (10 Hz)",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME_SCHEMA,
+            "action": {"enum": ["pick", "place"]},
+            "predicted": {
+                "anyOf": [{"type": "string"}, {"type": "null"}],
+                "description": "the predicted candidate's id",
+            },
+            "probability": {"type": "number", "minimum": 0, "maximum": 1},
+            "gaze_distance_mm": {
+                "anyOf": [{"type": "number"}, {"type": "null"}],
+                "description": "the gaze point's distance to the predicted candidate (null: no gaze)",
+            },
+            "pick": _PROBABILITIES,
+            "place": _PROBABILITIES,
+        },
+        "required": ["timestamp", "action", "predicted", "probability", "gaze_distance_mm", "pick", "place"],
+    },
+    "blockcopy.scene.Event": {
+        "title": "blockcopy.scene.Event",
+        "description": "A game or launcher event, for a state transitions panel",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME_SCHEMA,
+            "source": {"enum": ["game", "launcher"]},
+            "kind": {"type": "string"},
+            "trial": {"type": "integer"},
+            "detail": {"type": "string"},
+        },
+        "required": ["timestamp", "source", "kind", "trial", "detail"],
+    },
+}
+
+
 @cache
 def schema_bytes(name: str) -> bytes:
-    """The official JSON schema of Foxglove's well-known type ``name`` (``foxglove.SceneUpdate``)."""
+    """The JSON schema of a scene channel: Foxglove's official one for a well-known type
+    (``foxglove.SceneUpdate``), else ours (:data:`OWN_SCHEMAS`)."""
+    if name in OWN_SCHEMAS:
+        return json.dumps(OWN_SCHEMAS[name], separators=(",", ":")).encode()
     return (SCHEMA_DIR / f"{name.removeprefix('foxglove.')}.json").read_bytes()
+
+
+def plot_name(object_id: str) -> str:
+    """An object id as a field name a plot path can hold: ``stock/1`` → ``stock_1``."""
+    return object_id.replace("/", "_")
 
 
 def stamp(t_ns: int) -> dict[str, int]:
@@ -166,6 +233,13 @@ class SceneBuilder:
             self._robot = msg
         elif isinstance(msg, IntentPrediction):
             self._intent[msg.action] = msg
+        elif isinstance(msg, GameEvent):
+            return [
+                (SCENE_EVENTS_TOPIC, self.event(msg.t_ns, "game", msg.kind, msg.trial, msg.object_id or ""))
+            ]
+        elif isinstance(msg, SessionEvent):
+            detail = " ".join(x for x in (msg.role or "", msg.detail) if x)
+            return [(SCENE_EVENTS_TOPIC, self.event(msg.t_ns, "launcher", msg.kind, -1, detail))]
         elif isinstance(msg, GameState) and (
             self._next_ns is None or msg.t_ns >= self._next_ns or msg.t_ns < self._next_ns - SCENE_PERIOD_NS
         ):
@@ -174,8 +248,38 @@ class SceneBuilder:
             return [
                 (SCENE_UPDATE_TOPIC, self.update(msg)),
                 (SCENE_TRANSFORMS_TOPIC, self.transforms(msg.t_ns)),
+                (SCENE_INTENT_TOPIC, self.intent(msg)),
             ]
         return []
+
+    @staticmethod
+    def event(t_ns: int, source: str, kind: str, trial: int, detail: str) -> dict[str, Any]:
+        return {"timestamp": stamp(t_ns), "source": source, "kind": kind, "trial": trial, "detail": detail}
+
+    def intent(self, state: GameState) -> dict[str, Any]:
+        """The prediction for the action about to be taken in ``state``, for a plot."""
+        action = "pick" if state.held is None else "place"
+        current = self._intent.get(action)
+        predicted = current.predicted_id if current is not None else None
+        p = 0.0
+        distance = None
+        if current is not None and predicted is not None:
+            p = next((c.probability for c in current.candidates if c.id == predicted), 0.0)
+            o = next((o for o in state.objects if o.id == predicted), None)
+            gaze = self._gaze
+            if o is not None and gaze is not None and gaze.x_mm is not None and gaze.y_mm is not None:
+                distance = round(float(np.hypot(gaze.x_mm - o.x_mm, gaze.y_mm - o.y_mm)), 2)
+        out: dict[str, Any] = {
+            "timestamp": stamp(state.t_ns),
+            "action": action,
+            "predicted": predicted,
+            "probability": float(p),
+            "gaze_distance_mm": distance,
+        }
+        for a in ("pick", "place"):
+            pred = self._intent.get(a)
+            out[a] = {} if pred is None else {plot_name(c.id): float(c.probability) for c in pred.candidates}
+        return out
 
     def transforms(self, t_ns: int) -> dict[str, Any]:
         out = [_transform(t_ns, "world", "screen", self.screen_origin_m, self.screen_quat)]

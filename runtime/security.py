@@ -22,6 +22,9 @@ from runtime.streams import LAUNCHER, ROLES
 #: Every process that opens a bus, and the data-key role chunks each may publish (from the role
 #: table in runtime/streams.py).
 PUBLISHERS: dict[str, tuple[str, ...]] = {r.name: r.key_chunks for r in (LAUNCHER, *ROLES)}
+#: The users who may ask the launcher to pause, redo, abort or annotate (runtime/experimenter.py):
+#: the experimenter at a terminal (``blockcopy control``) and the live view, on their behalf.
+EXPERIMENTERS = ("experimenter", "viewer")
 
 
 class SecurityError(Exception):
@@ -126,7 +129,8 @@ def apply_router(conf: zenoh.Config, section: SecuritySection, session_id: str) 
 
 
 def access_control(keys: SessionKeys) -> dict[str, Any]:
-    """Deny by default; everyone may subscribe and receive; each user publishes only its keys."""
+    """Deny by default; everyone may subscribe and receive; each user publishes only its keys;
+    only the :data:`EXPERIMENTERS` may send the launcher requests."""
     p = keys.prefix
     readable = [keys.all_data, keys.all_status, keys.all_alive, keys.control, keys.clock]
     rules: list[dict[str, Any]] = [
@@ -144,10 +148,23 @@ def access_control(keys: SessionKeys) -> dict[str, Any]:
         ),
         _rule("launcher-control", ["put"], ["ingress"], [keys.control]),
         _rule("launcher-clock", ["declare_queryable", "reply"], ["ingress"], [keys.clock]),
+        _rule("launcher-requests", ["declare_queryable", "reply"], ["ingress"], [keys.request]),
+        _rule("launcher-requests-in", ["query"], ["egress"], [keys.request]),
+        _rule("experimenter-ask", ["query"], ["ingress"], [keys.request]),
+        _rule("experimenter-answer", ["reply", "declare_queryable"], ["egress"], [keys.request]),
     ]
     policies: list[dict[str, Any]] = [
         {"id": "everyone", "rules": ["subscribe", "receive"], "subjects": list(PUBLISHERS)},
-        {"id": "launcher", "rules": ["launcher-control", "launcher-clock"], "subjects": ["launcher"]},
+        {
+            "id": "launcher",
+            "rules": ["launcher-control", "launcher-clock", "launcher-requests", "launcher-requests-in"],
+            "subjects": ["launcher"],
+        },
+        {
+            "id": "experimenters",
+            "rules": ["experimenter-ask", "experimenter-answer"],
+            "subjects": list(EXPERIMENTERS),
+        },
     ]
     for role, chunks in PUBLISHERS.items():
         own = [f"{p}/{chunk}/**" for chunk in chunks] + [keys.status(role)]
@@ -160,7 +177,9 @@ def access_control(keys: SessionKeys) -> dict[str, Any]:
         "enabled": True,
         "default_permission": "deny",
         "rules": rules,
-        "subjects": [{"id": role, "usernames": [role]} for role in PUBLISHERS],
+        "subjects": [
+            {"id": user, "usernames": [user]} for user in dict.fromkeys((*PUBLISHERS, *EXPERIMENTERS))
+        ],
         "policies": policies,
     }
 

@@ -127,6 +127,7 @@ class SimulatedParticipant:
         self.gaze_track = GazeTrack(self.gaze_rest_mm)  # what has been published
         self.tip_track = TipTrack(self.tip_rest_mm)
         self.counters: Counter[str] = Counter()
+        self._interrupted = False  # the game was paused since the plan was made
         self._seq: Counter[type] = Counter()
         self._order = 0
         self._pending: list[_Pending] = []
@@ -154,7 +155,11 @@ class SimulatedParticipant:
     def on_event(self, event: GameEvent) -> None:
         """A game event as it happens (optional: the game state alone is enough)."""
         if event.kind == "trial_start":
+            if event.trial == self._trial and event.trial in self._trial_start_ns:
+                self._trial = None  # a trial redone keeps its index: plan it afresh all the same
             self._trial_start_ns[event.trial] = event.t_ns
+        elif event.kind == "paused":
+            self._interrupted = True
         elif event.kind == "mismatch" and event.object_id is not None:
             self._done_until.pop(event.object_id, None)
 
@@ -167,6 +172,11 @@ class SimulatedParticipant:
             return []
         if state.trial != self._trial:
             self._start_trial(state, t_ns)
+        elif self._interrupted:
+            # Back from the experimenter's pause: go on from what the game shows now (let go of a
+            # held piece, as a person who put the robot down would have, and pick again).
+            self._interrupted = False
+            self._replan(state, t_ns, "resumes", release=state.gripper != "open")
         self._supervise(state, t_ns)
         out = self._emit(state, t_ns)
         if self._responses:
@@ -178,6 +188,7 @@ class SimulatedParticipant:
 
     def _start_trial(self, state: GameState, t_ns: int) -> None:
         self._trial = state.trial
+        self._interrupted = False
         self._progress_ns = _seen_ns(state)
         self._pending.clear()
         self._done_until.clear()

@@ -23,6 +23,7 @@ from runtime.recording.metadata import (
     read_session_metadata,
 )
 from runtime.recording.reader import (
+    ABANDONED_DIR,
     MAX_CHUNK_BYTES,
     RecordedMessage,
     channel_topics,
@@ -33,6 +34,7 @@ from runtime.recording.trial import StartSource, TrialRecording, trial_file_name
 from runtime.recording.writer import FLUSH_INTERVAL_NS, U64_MAX, ChannelStats, RecordingWriter
 
 __all__ = [
+    "ABANDONED_DIR",
     "CONFIG_ATTACHMENT",
     "FLUSH_INTERVAL_NS",
     "MAX_CHUNK_BYTES",

@@ -167,12 +167,20 @@ def channel_topics(path: Path | str) -> list[str] | None:
     return None if summary is None else [c.topic for c in summary.channels.values()]
 
 
+#: Where the recorder moves a trial's file when the experimenter redoes the trial: the file is
+#: kept, and :func:`find_recordings` does not look inside (name such a file directly to read it).
+ABANDONED_DIR = "abandoned"
+
+
 def find_recordings(paths: Iterable[Path | str]) -> list[Path]:
-    """MCAP files named directly or found recursively under directories, sorted."""
+    """MCAP files named directly or found recursively under directories (skipping the trials
+    abandoned to be redone, in ``abandoned/`` folders), sorted."""
     found: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
-            found.extend(sorted(p.rglob("*.mcap")))
+            found.extend(
+                f for f in sorted(p.rglob("*.mcap")) if ABANDONED_DIR not in f.relative_to(p).parts[:-1]
+            )
         elif p.exists():
             found.append(p)
         else:

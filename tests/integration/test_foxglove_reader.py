@@ -218,7 +218,7 @@ def write_scene_recording(path: Path, corrupt: bool = False) -> int:
             del bad["entities"][0]["frame_id"]
             channel = writer._channels["/scene/update"]
             writer._writer.add_message(channel, 2_000_000_000, encode_scene(bad), 2_000_000_000, 999)
-    return sum(s.messages for k, s in writer.stats.items() if k.startswith("/scene/"))
+    return sum(s.messages for k, s in writer.stats.items() if k in ("/scene/update", "/scene/transforms"))
 
 
 def test_scene_channels_validate_against_foxglove_own_schemas(tmp_path: Path) -> None:
@@ -227,7 +227,9 @@ def test_scene_channels_validate_against_foxglove_own_schemas(tmp_path: Path) ->
     code, summary, stderr = run_check(path)
     assert code == 0, stderr
     assert summary is not None and summary["invalid"] == 0
-    assert {"foxglove.SceneUpdate", "foxglove.FrameTransforms"} <= set(summary["schemas"])
+    assert {"foxglove.SceneUpdate", "foxglove.FrameTransforms", "blockcopy.scene.Intent"} <= set(
+        summary["schemas"]
+    )
     # 40 states over 0.65 s at 10 Hz: one update and one set of transforms per 100 ms
     assert summary["foxglove"]["foxglove.SceneUpdate"] == summary["foxglove"]["foxglove.FrameTransforms"]
     assert sum(summary["foxglove"].values()) == scene_messages >= 12

@@ -7,6 +7,7 @@ the roles are real client sessions opened by :class:`Bus`. Certificates come fro
 from __future__ import annotations
 
 import shutil
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,7 +18,9 @@ import zenoh
 from runtime.bus import Bus, BusSettings
 from runtime.clock import SessionClock
 from runtime.config import SessionConfig, load_config_text
+from runtime.experimenter import ExperimenterDesk, request
 from runtime.launcher import free_port
+from runtime.messages import ExperimenterRequest
 from runtime.role import SessionInfo
 from runtime.router import router_config
 from runtime.security import ClientSecurity, Credentials, client_security
@@ -116,3 +119,39 @@ def test_clock_syncs_across_the_secured_bus(bus_setup: tuple[SessionConfig, str]
     ):
         assert game.counters["clock_syncs"] == 1
     assert skewed.offset_ns == pytest.approx(-250_000_000, abs=5_000_000)
+
+
+def serve_until(desk: ExperimenterDesk, stop: threading.Event) -> None:
+    while not stop.is_set():
+        desk.serve()
+        time.sleep(0.01)
+
+
+def test_only_the_experimenter_may_ask_the_launcher(bus_setup: tuple[SessionConfig, str]) -> None:
+    config, endpoint = bus_setup
+    sec = config.bus.security
+    recorded: list[tuple[str, str]] = []
+    desk = ExperimenterDesk(
+        lambda kind: None, lambda kind, detail: recorded.append((kind, detail)), time.monotonic
+    )
+    stop = threading.Event()
+    with Bus(
+        settings(endpoint, client_security(sec, "launcher")), "launcher", clock(), serve_clock=True
+    ) as bus:
+        bus.serve(bus.keys.request, desk.on_query)
+        serving = threading.Thread(target=serve_until, args=(desk, stop))
+        serving.start()
+        try:
+            note = ExperimenterRequest(t_ns=0, command="annotate", text="hello", client="test")
+            answers = {}
+            for user in ("experimenter", "viewer", "participant", "game"):
+                conf = settings(endpoint, client_security(sec, user)).zenoh_config()
+                with zenoh.open(conf) as z:
+                    answers[user] = request(z, bus.keys.request, note, timeout_s=2.0)
+        finally:
+            stop.set()
+            serving.join()
+    assert answers["experimenter"] is not None and answers["experimenter"].accepted
+    assert answers["viewer"] is not None and answers["viewer"].accepted
+    assert answers["participant"] is None and answers["game"] is None  # never reached the launcher
+    assert recorded == [("annotation", "test: hello")] * 2

@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from runtime.security import PUBLISHERS
+from runtime.security import EXPERIMENTERS, PUBLISHERS
 
 SERVER_EXT = (
     "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth\n"
@@ -27,7 +27,7 @@ def make_pki(d: Path) -> None:
     openssl("x509", "-req", "-in", "router.csr", "-CA", "ca.pem", "-CAkey", "ca-key.pem", "-CAcreateserial",
             "-days", "1", "-extfile", "router.ext", "-out", "router.pem", cwd=d)  # fmt: skip
     (d / "creds").mkdir()
-    users = {role: f"secret-{role}" for role in PUBLISHERS}
+    users = {user: f"secret-{user}" for user in (*PUBLISHERS, *EXPERIMENTERS)}
     (d / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in users.items()))
     for u, p in users.items():
         (d / "creds" / f"{u}.cred").write_text(f"{u}:{p}\n")

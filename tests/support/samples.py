@@ -92,6 +92,8 @@ SAMPLES: list[m.Message] = [
     m.ClockOffset(t_ns=1, role="game", host="h", offset_ns=-5, previous_offset_ns=0, rtt_ns=7, keys=["k"]),
     m.RoleStatus(t_ns=1, role="game", pid=3, state="ready", counters={"a": 1}),
     m.SessionControl(t_ns=1, command="start_trial", trial=2, trial_name="t", seed=4),
+    m.ExperimenterRequest(t_ns=0, command="annotate", text="a note", client="me@lab"),
+    m.ExperimenterReply(t_ns=0, accepted=True, detail="recorded", trial=1, paused=False),
 ]
 
 

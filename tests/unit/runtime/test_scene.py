@@ -5,8 +5,24 @@ from __future__ import annotations
 from itertools import pairwise
 
 from runtime.config import load_config_text
-from runtime.messages import GameObject, GameState, HeldPiece, RigidBodyPose, ScreenGaze
-from runtime.scene import SCENE_LIFETIME_NS, SCENE_PERIOD_NS, SceneBuilder
+from runtime.messages import (
+    Candidate,
+    GameEvent,
+    GameObject,
+    GameState,
+    HeldPiece,
+    IntentPrediction,
+    RigidBodyPose,
+    ScreenGaze,
+    SessionEvent,
+)
+from runtime.scene import (
+    SCENE_EVENTS_TOPIC,
+    SCENE_INTENT_TOPIC,
+    SCENE_LIFETIME_NS,
+    SCENE_PERIOD_NS,
+    SceneBuilder,
+)
 
 MS = 1_000_000
 
@@ -78,7 +94,7 @@ def test_what_the_scene_draws() -> None:
             valid=True,
         )
     )
-    ((_, update), (_, transforms)) = scene.observe(state(5 * MS, held=True))
+    ((_, update), (_, transforms), _) = scene.observe(state(5 * MS, held=True))
     ids = [e["id"] for e in update["entities"]]
     assert ids == ["screen", "stock/0", "cell/0", "cell/1", "tip", "gaze"]  # the empty slot is not drawn
     by_id = {e["id"]: e for e in update["entities"]}
@@ -94,5 +110,38 @@ def test_what_the_scene_draws() -> None:
     assert transforms["transforms"][1]["translation"] == {"x": 0.1, "y": 1.2, "z": 0.5}
     # a lost gaze is no longer drawn
     scene.observe(ScreenGaze(t_ns=2, x_mm=None, y_mm=None, valid=False, on_screen=False))
-    ((_, update), _) = scene.observe(state(5 * MS + SCENE_PERIOD_NS))
+    ((_, update), *_) = scene.observe(state(5 * MS + SCENE_PERIOD_NS))
     assert "gaze" not in [e["id"] for e in update["entities"]]
+
+
+def test_the_plot_and_the_events_that_a_layout_reads() -> None:
+    scene = builder()
+    assert scene.observe(ScreenGaze(t_ns=1, x_mm=245.0, y_mm=190.0, valid=True, on_screen=True)) == []
+    scene.observe(
+        IntentPrediction(
+            t_ns=2,
+            action="pick",
+            candidates=[Candidate(id="stock/0", probability=0.25), Candidate(id="stock/1", probability=0.75)],
+            predicted_id="stock/1",
+            compute_ns=1,
+        )
+    )
+    made = dict(scene.observe(state(5 * MS)))
+    intent = made[SCENE_INTENT_TOPIC]
+    assert intent["action"] == "pick" and intent["predicted"] == "stock/1"
+    assert intent["probability"] == 0.75 and intent["gaze_distance_mm"] == 30.0  # 245,190 to 245,160
+    assert intent["pick"] == {"stock_0": 0.25, "stock_1": 0.75} and intent["place"] == {}
+    # holding a piece, the place prediction is the one plotted; none yet
+    made = dict(scene.observe(state(5 * MS + SCENE_PERIOD_NS, held=True)))
+    assert made[SCENE_INTENT_TOPIC]["action"] == "place" and made[SCENE_INTENT_TOPIC]["predicted"] is None
+    # events as they happen, the game's and the launcher's
+    ((topic, ev),) = scene.observe(GameEvent(t_ns=7, trial=0, kind="pick", object_id="stock/1"))
+    assert topic == SCENE_EVENTS_TOPIC and ev == {
+        "timestamp": {"sec": 0, "nsec": 7},
+        "source": "game",
+        "kind": "pick",
+        "trial": 0,
+        "detail": "stock/1",
+    }
+    ((_, ev),) = scene.observe(SessionEvent(t_ns=8, kind="annotation", role="experimenter", detail="a: b"))
+    assert ev["source"] == "launcher" and ev["kind"] == "annotation" and ev["detail"] == "experimenter a: b"
