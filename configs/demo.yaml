@@ -26,3 +26,6 @@ roles:
   fusion:
   participant: {profile: default, seed: 1}
   predictor: {model: auto}
+  # The live view: open Foxglove, Open connection, Foxglove WebSocket, the URL printed at the start
+  # (ws://127.0.0.1:8765; another free port if that one is taken). Layout: docs/foxglove/.
+  viewer: {port: 8765}

@@ -422,6 +422,28 @@ class PredictorRole(Supervision):
     cache_dir: str = field(default=".cache/blockcopy", metadata=doc("where model: auto is cached"))
 
 
+def _host_problem(text: str) -> str | None:
+    if not text or len(text) > 253 or any(c.isspace() or c in "/@" for c in text):
+        return f"got {text[:80]!r}: not a host; allowed: a host name or IP address (no port, no scheme)"
+    return None
+
+
+@dataclass(frozen=True)
+class ViewerRole(Supervision):
+    """The live view: the session over Foxglove's WebSocket protocol (viewer/role.py)."""
+
+    host: str = field(
+        default="127.0.0.1",
+        metadata=doc(
+            "address to serve on (loopback by default; 0.0.0.0: every interface)",
+            check=_host_problem,
+            allowed="a host name or IP address",
+        ),
+    )
+    port: int = field(default=8765, metadata=doc("WebSocket port (0: a free port)", ge=0, le=65535))
+    raw: bool = field(default=True, metadata=doc("serve every data channel too, not only the scene channels"))
+
+
 @dataclass(frozen=True)
 class RolesSection:
     recorder: PlainRole | None = None
@@ -433,6 +455,7 @@ class RolesSection:
     participant: ParticipantRole | None = None
     predictor: PredictorRole | None = None
     assist: PlainRole | None = None
+    viewer: ViewerRole | None = None
 
     def enabled(self) -> list[str]:
         return [name for name in ROLE_NAMES if getattr(self, name) is not None]

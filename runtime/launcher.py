@@ -415,6 +415,13 @@ class Launcher:
             "every role to be ready (" + ", ".join(roles) + ")",
             since=self.startup_progress(roles),
         )
+        if "viewer" in roles:
+            url = self.board.detail_of("viewer")
+            print(
+                f"live view: {url} (in Foxglove: Open connection, Foxglove WebSocket)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def startup_progress(self, roles: Sequence[str]) -> Callable[[], float]:
         """When the start-up of ``roles`` last moved, for :meth:`wait_until`'s ``since``: a role

@@ -136,6 +136,7 @@ ROLES: tuple[RoleSpec, ...] = (
     ),
     RoleSpec("predictor", "predictor.role", (INTENT_PICK, INTENT_PLACE)),
     RoleSpec("assist", "assist.role", (ASSIST_COMMAND,)),
+    RoleSpec("viewer", "viewer.role"),
 )
 #: The session's zenoh router: started first, by the launcher, never named in a config.
 ROUTER = RoleSpec("router", "runtime.router")

@@ -1,7 +1,8 @@
 """The packages' layers, read from every module's imports (also those inside functions):
 
 - ``runtime``, the ground floor (messages, keys, bus, config, clock, launcher), imports none of ours;
-- ``game``, ``devices``, ``predictor``, ``recorder`` and ``assist`` import ``runtime`` and themselves only;
+- ``game``, ``devices``, ``predictor``, ``recorder``, ``assist`` and ``viewer`` import ``runtime``
+  and themselves only;
 - ``blockcopy``, the composition layer on top (command line, batch simulator, replay session,
   auto model), may import any of them, and nothing imports it.
 """
@@ -14,7 +15,16 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-LAYER = {"runtime": 0, "game": 1, "devices": 1, "predictor": 1, "recorder": 1, "assist": 1, "blockcopy": 2}
+LAYER = {
+    "runtime": 0,
+    "game": 1,
+    "devices": 1,
+    "predictor": 1,
+    "recorder": 1,
+    "assist": 1,
+    "viewer": 1,
+    "blockcopy": 2,
+}
 
 
 def imported_packages(path: Path) -> list[tuple[int, str]]:
