@@ -160,6 +160,11 @@ def test_recording_opens_in_foxglove_reader(
     summary = json.loads(result.stdout.strip().splitlines()[-1])
     assert summary["invalid"] == 0
     assert summary["messages"] == summary["statistics_message_count"] > 1000
+    # the scene channels are there, every message valid against @foxglove/schemas' own schemas
+    assert {"blockcopy.scene.Intent", "blockcopy.scene.Event"} <= set(summary["schemas"])
+    official = summary["foxglove"]
+    assert set(official) == {"foxglove.SceneUpdate", "foxglove.FrameTransforms"}
+    assert official["foxglove.SceneUpdate"] == official["foxglove.FrameTransforms"] > 1000  # 10 Hz
 
 
 def test_ci_natnet_session_completes_a_full_trial(tmp_path: Path) -> None:
