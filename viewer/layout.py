@@ -19,12 +19,7 @@ from pathlib import Path
 
 import foxglove.layouts as fl
 
-from runtime.scene import (
-    SCENE_EVENTS_TOPIC,
-    SCENE_INTENT_TOPIC,
-    SCENE_TRANSFORMS_TOPIC,
-    SCENE_UPDATE_TOPIC,
-)
+from runtime.scene import SCENE_EVENTS_TOPIC, SCENE_INTENT_TOPIC, SCENE_UPDATE_TOPIC
 
 LAYOUT_PATH = Path(__file__).resolve().parents[1] / "docs" / "foxglove" / "blockcopy-layout.json"
 #: The four stock pieces (``stock/0`` .. ``stock/3``), as the plot names them.
@@ -53,10 +48,8 @@ def blockcopy_layout() -> fl.Layout:
         title="the screen: pieces, cells, tip, gaze, prediction",
         config=fl.ThreeDeeConfig(
             follow_tf="screen",
-            topics={
-                SCENE_UPDATE_TOPIC: fl.BaseRendererSceneUpdateTopicSettings(visible=True),
-                SCENE_TRANSFORMS_TOPIC: fl.BaseRendererBaseSettings(visible=True),
-            },
+            # the frame transforms (/scene/transforms) are read without a topic entry
+            topics={SCENE_UPDATE_TOPIC: fl.BaseRendererSceneUpdateTopicSettings(visible=True)},
         ),
     )
     series = [
