@@ -76,9 +76,14 @@ def measure_trial(path: Path) -> TrialMeasures:
     done = next((e.t_ns for e in events if e.kind == "trial_complete"), None)
     last = events[-1].t_ns if events else start
     picks, places = [], []
-    since = start
+    since, paused_at, paused_ns = start, None, 0
     for e in events:
-        if e.kind == "pick":
+        if e.kind == "paused":
+            paused_at = e.t_ns
+        elif e.kind == "resumed" and paused_at is not None:  # a pause is no part of the action
+            held = e.t_ns - paused_at
+            since, paused_ns, paused_at = min(e.t_ns, since + held), paused_ns + held, None
+        elif e.kind == "pick":
             picks.append((e.t_ns - since) / 1e9)
             since = e.t_ns
         elif e.kind in ("place", "mismatch"):
@@ -94,7 +99,7 @@ def measure_trial(path: Path) -> TrialMeasures:
         participant=meta.participant,
         trial=meta.trial_name,
         completed=done is not None,
-        completion_s=((done if done is not None else last) - start) / 1e9,
+        completion_s=((done if done is not None else last) - start - paused_ns) / 1e9,  # pauses out
         pick_s=statistics.median(picks) if picks else math.nan,
         place_s=statistics.median(places) if places else math.nan,
         rotates=sum(e.kind == "rotate" for e in events),

@@ -44,10 +44,15 @@ def measure_trial(trial: TrialData, into: Measures) -> None:
     """Add one trial's measures to ``into``."""
     start = next((e.t_ns for e in trial.events if e.kind == "trial_start"), int(trial.t_ns[0]))
     end = next((e.t_ns for e in trial.events if e.kind == "trial_complete"), int(trial.t_ns[-1]))
-    cursor, pick = start, None
+    cursor, pick, paused_at = start, None, None
     for ev in trial.events:
         if ev.kind == "trial_start":
             cursor, pick = ev.t_ns, None
+        elif ev.kind == "paused":
+            paused_at = ev.t_ns
+        elif ev.kind == "resumed" and paused_at is not None:
+            # the experimenter's pause is no part of the pick or place it interrupted
+            cursor, paused_at = min(ev.t_ns, cursor + ev.t_ns - paused_at), None
         elif ev.kind == "pick" and ev.object_id is not None:
             into.pick_s.append((ev.t_ns - cursor) / 1e9)
             look = final_look(trial, ev.object_id, cursor, ev.t_ns)

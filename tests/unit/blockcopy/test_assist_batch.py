@@ -69,3 +69,29 @@ def test_the_comparison_pairs_each_participant_with_themselves() -> None:
     assert math.isnan(result["measures"]["completion_s"]["obey"]["p"])  # nothing differs
     table = markdown(result, ["off", "obey", "rebel"])
     assert "| trial completion (s) | 63.50 | 63.50 (+0.00, p –) | 66.50 (+3.00, p 0.008) |" in table
+
+
+def test_an_experimenters_pause_is_no_part_of_the_trials_times(tmp_path: Path) -> None:
+    from runtime.keys import SessionKeys
+    from runtime.messages import GameEvent
+    from runtime.recording import RecordingWriter, SessionMetadata
+
+    keys = SessionKeys("S1")
+    meta = SessionMetadata(participant="P01", session="S1", study="b", trial=0, trial_name="t1", seed=1)
+    s = 1_000_000_000
+    timeline = [
+        (0, "trial_start", None),
+        (4 * s, "pick", "stock/0"),
+        (5 * s, "paused", None),
+        (65 * s, "resumed", None),  # a minute's break while holding the piece
+        (67 * s, "place", "cell/3"),
+        (70 * s, "trial_complete", None),
+    ]
+    path = tmp_path / "00-t1.mcap"
+    with RecordingWriter(path, meta) as writer:
+        for seq, (t, kind, obj) in enumerate(timeline):
+            ev = GameEvent(t_ns=t, seq=seq, trial=0, kind=kind, object_id=obj)  # type: ignore[arg-type]
+            writer.write(keys.data("game", "events"), ev, t)
+    m = measure_trial(path)
+    assert m.completion_s == 10.0  # 70 s less the 60 s pause
+    assert m.pick_s == 4.0 and m.place_s == 3.0  # the place took 1 s before the pause and 2 s after
