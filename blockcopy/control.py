@@ -23,7 +23,7 @@ from runtime.experimenter import REPLY_TIMEOUT_S, request
 from runtime.keys import SessionKeys
 from runtime.messages import ExperimenterCommand, ExperimenterRequest
 from runtime.role import SessionInfo
-from runtime.security import client_security
+from runtime.security import SecurityError, client_security
 
 EXIT_REFUSED = 1
 EXIT_NO_ANSWER = 3
@@ -68,7 +68,7 @@ def control_main(
     try:
         info = SessionInfo.from_json(find_session(session).read_text())
         settings = settings_for(info)
-    except (ControlError, OSError, ValueError) as err:
+    except (ControlError, SecurityError, OSError, ValueError) as err:
         print(f"blockcopy control: {err}", file=sys.stderr)
         return 2
     req = ExperimenterRequest(t_ns=0, command=command, text=text, client=client_name())

@@ -73,7 +73,8 @@ const finish = () => {
 const callServices = () => {
   let callId = 1;
   for (const spec of calls) {
-    const [name, text = ""] = spec.split("=");
+    const cut = spec.indexOf("=");
+    const [name, text] = cut < 0 ? [spec, ""] : [spec.slice(0, cut), spec.slice(cut + 1)];
     const id = services.get(name);
     if (id === undefined) {
       callResults[name] = { failure: "not advertised" };

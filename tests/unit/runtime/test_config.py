@@ -189,3 +189,18 @@ def test_configuration_key_reference_is_current() -> None:
 
     doc = (REPO / "docs" / "configuration.md").read_text()
     assert doc.endswith(render()), "regenerate the table: see docs/configuration.md"
+
+
+def test_the_viewers_address_and_port_are_checked() -> None:
+    cfg = load_config_text("roles:\n  viewer: {}\n", "v.yaml")
+    assert cfg.roles.viewer is not None and (cfg.roles.viewer.host, cfg.roles.viewer.port) == (
+        "127.0.0.1",
+        8765,
+    )
+    assert "viewer" in cfg.roles.enabled()
+    with pytest.raises(ConfigError, match=r"v.yaml:3: roles.viewer.host: got 'ws://x': not a host"):
+        load_config_text("roles:\n  viewer:\n    host: ws://x\n", "v.yaml")
+    with pytest.raises(
+        ConfigError, match=r"v.yaml:2: roles.viewer.port: got 70000; allowed: >= 0 and <= 65535"
+    ):
+        load_config_text("roles:\n  viewer: {port: 70000}\n", "v.yaml")
