@@ -238,6 +238,7 @@ def main(ctx: RoleContext) -> int:
                     recorder.close()
                     bus.set_state("running", f"closed {control.trial}")
                 elif control.command == "abandon_trial":
+                    catch_up(inbox, recorder, meter, bus, control.t_ns)  # the redo's event is in
                     recorder.abandon()
                     bus.set_state("running", f"abandoned {control.trial}")
             if ctx.stop.is_set():

@@ -156,16 +156,16 @@ class ExperimenterDesk:
         if r.command == "pause":
             if self.paused:
                 return answer(False, f"trial {trial} is already paused"), None
+            self._record("paused", said)
             self._send("pause_trial")
             self.paused = True
-            self._record("paused", said)
             return answer(True, f"trial {trial} paused"), None
         if r.command == "resume":
             if not self.paused:
                 return answer(False, f"trial {trial} is not paused"), None
+            self._record("resumed", said)
             self._send("resume_trial")
             self.paused, self.running_since = False, self._now()
-            self._record("resumed", said)
             return answer(True, f"trial {trial} resumed"), None
         # redo
         self._record("trial_redo", said)

@@ -3,7 +3,6 @@ pause, resume, annotate and redo a trial, abort the session; what the recordings
 
 from __future__ import annotations
 
-import subprocess
 import time
 from pathlib import Path
 
@@ -12,25 +11,9 @@ import pytest
 from recorder.recover import is_finished
 from runtime.messages import GameEvent, SessionEvent
 from runtime.recording import find_recordings, read_messages
-from tests.support.sessions import RunningSession, blockcopy, running_session
+from tests.support.sessions import blockcopy, control, running_session, wait_for_trial
 
 pytestmark = pytest.mark.slow
-
-
-def control(session: RunningSession, *args: str) -> subprocess.CompletedProcess[str]:
-    return blockcopy("control", str(session.session_json), *args, timeout=60)
-
-
-def wait_for_trial(session: RunningSession, timeout_s: float = 120) -> None:
-    """Until the launcher says trial 0 runs."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        assert session.proc.poll() is None, "the session ended"
-        reply = control(session, "status")
-        if reply.returncode == 0 and "trial 0 runs" in reply.stdout:
-            return
-        assert time.monotonic() < deadline, f"trial 0 did not start in {timeout_s} s"
-        time.sleep(0.5)
 
 
 def events_of(path: Path) -> list[SessionEvent | GameEvent]:
@@ -66,16 +49,12 @@ def test_pause_resume_annotate_and_redo_a_trial(tmp_path: Path) -> None:
     assert find_recordings([tmp_path]) == [session_dir / "00-trial1.mcap"]  # a study skips it
 
     first = events_of(abandoned)
-    kinds = [(type(e).__name__, e.kind) for e in first]
-    want = [
-        ("SessionEvent", "paused"),
-        ("GameEvent", "paused"),
-        ("SessionEvent", "resumed"),
-        ("GameEvent", "resumed"),
-        ("SessionEvent", "annotation"),
-        ("SessionEvent", "trial_redo"),
-    ]
-    assert [k for k in kinds if k in want] == want
+    # the launcher's events in the order asked, the game's in the order it did them (the two come
+    # from two processes: which reaches the recorder first is the machine's business)
+    launcher = [e.kind for e in first if isinstance(e, SessionEvent) and e.kind != "trial_start"]
+    assert launcher[:4] == ["paused", "resumed", "annotation", "trial_redo"], launcher
+    game = [e.kind for e in first if isinstance(e, GameEvent) and e.kind in ("paused", "resumed")]
+    assert game == ["paused", "resumed"]
     by_kind = {(type(e).__name__, e.kind): e for e in first}
     note_event = by_kind[("SessionEvent", "annotation")]
     assert isinstance(note_event, SessionEvent) and note_event.role == "experimenter"

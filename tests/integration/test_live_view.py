@@ -18,7 +18,7 @@ import pytest
 from runtime.launcher import free_port
 from runtime.messages import SessionEvent
 from runtime.recording import read_messages
-from tests.support.sessions import REPO, running_session
+from tests.support.sessions import REPO, running_session, wait_for_trial
 
 CHECK_DIR = REPO / "tools" / "mcap-check"
 NODE = shutil.which("node")
@@ -67,10 +67,11 @@ def test_foxglove_client_sees_the_scene_gaze_and_intent_and_calls_the_controls(
         f"roles.predictor.model={trained_model}",
         f"roles.viewer.port={port}",
         f"session.time_scale={TIME_SCALE}",
-        "session.duration_s=40",
+        "session.duration_s=60",
     )
     with running_session("configs/ci-predictor.yaml", tmp_path, *settings) as session:
         wait_for_port(port, session.proc)
+        wait_for_trial(session)  # redo and pause ask for a running trial
         seen = live_check(
             port,
             6.0,
@@ -99,8 +100,8 @@ def test_foxglove_client_sees_the_scene_gaze_and_intent_and_calls_the_controls(
         assert 0.6 * hz <= rate <= 1.4 * hz, (stream, rate)
 
     assert seen["calls"]["/blockcopy/annotate"]["accepted"] is True
-    # a duration-bound session has a trial running, so redo is accepted: the trial starts again
-    assert seen["calls"]["/blockcopy/redo"]["accepted"] is True
+    # the trial runs (60 s of session time, 30 s of real time, from before the client connected)
+    assert seen["calls"]["/blockcopy/redo"]["accepted"] is True, seen["calls"]
 
     session_dir = next(tmp_path.rglob("session.json")).parent
     events: list[SessionEvent] = []

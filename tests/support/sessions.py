@@ -150,3 +150,20 @@ def watching_status(session: RunningSession, role: str) -> Iterator[list[RoleSta
             yield statuses
         finally:
             subscriber.undeclare()
+
+
+def control(session: RunningSession, *args: str) -> subprocess.CompletedProcess[str]:
+    """``blockcopy control SESSION ARGS`` on a running session (the experimenter's controls)."""
+    return blockcopy("control", str(session.session_json), *args, timeout=60)
+
+
+def wait_for_trial(session: RunningSession, timeout_s: float = 120) -> None:
+    """Until the launcher says trial 0 runs (asked with ``blockcopy control ... status``)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        assert session.proc.poll() is None, "the session ended"
+        reply = control(session, "status")
+        if reply.returncode == 0 and "trial 0 runs" in reply.stdout:
+            return
+        assert time.monotonic() < deadline, f"trial 0 did not start in {timeout_s} s"
+        time.sleep(0.5)
