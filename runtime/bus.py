@@ -444,6 +444,14 @@ class Bus:
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
+    def subscribe_ring(self, key: str, capacity: int) -> Any:
+        """A subscriber whose samples zenoh keeps in a ring of ``capacity`` (the oldest dropped
+        when full) until they are taken with its ``try_recv()``: no Python runs per sample on
+        zenoh's thread. For a consumer that may fall behind and must never push back (a viewer)."""
+        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
+        self._declared.append(sub)
+        return sub
+
     def wait_for_role(self, role: str, timeout_s: float) -> bool:
         """Wait until ``role``'s liveliness token is seen."""
         deadline = time.monotonic() + timeout_s

@@ -34,6 +34,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from runtime.geometry import matrix_to_quat
@@ -212,6 +213,7 @@ class SceneBuilder:
         self._pose: RigidBodyPose | None = None
         self._robot: RobotTip | None = None
         self._intent: dict[str, IntentPrediction] = {}
+        self._looks: dict[GameObject, dict[str, Any]] = {}
 
     @classmethod
     def for_config(cls, config: Any) -> SceneBuilder:
@@ -240,9 +242,7 @@ class SceneBuilder:
         elif isinstance(msg, SessionEvent):
             detail = " ".join(x for x in (msg.role or "", msg.detail) if x)
             return [(SCENE_EVENTS_TOPIC, self.event(msg.t_ns, "launcher", msg.kind, -1, detail))]
-        elif isinstance(msg, GameState) and (
-            self._next_ns is None or msg.t_ns >= self._next_ns or msg.t_ns < self._next_ns - SCENE_PERIOD_NS
-        ):
+        elif isinstance(msg, GameState) and self.due(msg.t_ns):
             # a state past the next due time, or from before the last one (a new trial's clock)
             self._next_ns = msg.t_ns - msg.t_ns % SCENE_PERIOD_NS + SCENE_PERIOD_NS
             return [
@@ -251,6 +251,12 @@ class SceneBuilder:
                 (SCENE_INTENT_TOPIC, self.intent(msg)),
             ]
         return []
+
+    def due(self, state_t_ns: int) -> bool:
+        """Whether a game state at ``state_t_ns`` makes the next scene: it is past the next due
+        time, or from before the last one (a new trial's clock)."""
+        n = self._next_ns
+        return n is None or state_t_ns >= n or state_t_ns < n - SCENE_PERIOD_NS
 
     @staticmethod
     def event(t_ns: int, source: str, kind: str, trial: int, detail: str) -> dict[str, Any]:
@@ -290,6 +296,16 @@ class SceneBuilder:
         return {"transforms": out}
 
     def _object(self, t_ns: int, o: GameObject) -> dict[str, Any]:
+        """A piece's or cell's entity: made once per look of the object (most do not change
+        between two updates), stamped anew each time."""
+        look = self._looks.get(o)
+        if look is None:
+            if len(self._looks) > 4096:  # a long session's many looks: start again
+                self._looks.clear()
+            look = self._looks[o] = self._make_object(o)
+        return {**look, "timestamp": stamp(t_ns)}
+
+    def _make_object(self, o: GameObject) -> dict[str, Any]:
         rgb = BLOCK_COLOURS[o.block_type % len(BLOCK_COLOURS)]
         if o.kind == "cell":
             alpha = 1.0 if o.complete else 0.25
@@ -297,7 +313,7 @@ class SceneBuilder:
         else:
             cube = _cube(o.x_mm, o.y_mm, (o.size_mm, o.size_mm, 6.0), _colour(rgb), z_mm=3.0)
         turn = f"{o.orientation * 90}°"
-        return _entity(t_ns, o.id, cubes=[cube], texts=[_text(o.x_mm, o.y_mm, 8.0, f"{o.id} {turn}")])
+        return _entity(0, o.id, cubes=[cube], texts=[_text(o.x_mm, o.y_mm, 8.0, f"{o.id} {turn}")])
 
     def update(self, state: GameState) -> dict[str, Any]:
         t = state.t_ns
@@ -347,4 +363,4 @@ class SceneBuilder:
 
 
 def encode_scene(message: dict[str, Any]) -> bytes:
-    return json.dumps(message, separators=(",", ":")).encode()
+    return msgspec.json.encode(message)

@@ -32,7 +32,13 @@ pytestmark = [
 ]
 TIME_SCALE = 2.0
 #: What a viewer should see, in messages per second of session time.
-EXPECTED_HZ = {"/scene/update": 10.0, "/scene/transforms": 10.0, "/scene/intent": 10.0, "fusion/gaze": 75.0}
+EXPECTED_HZ = {
+    "/scene/update": 10.0,
+    "/scene/transforms": 10.0,
+    "/scene/intent": 10.0,
+    "fusion/gaze": 75.0,
+    "fusion/tip": 120.0,  # not a stream of the scene: taken in once a client subscribes to it
+}
 
 
 def wait_for_port(port: int, proc: subprocess.Popen[str], timeout_s: float = 90) -> None:
@@ -75,7 +81,7 @@ def test_foxglove_client_sees_the_scene_gaze_and_intent_and_calls_the_controls(
         seen = live_check(
             port,
             6.0,
-            *("--subscribe", "/scene/", "--subscribe", "fusion/gaze", "--subscribe", "/intent/"),
+            *("--subscribe", "/scene/", "--subscribe", "fusion/", "--subscribe", "/intent/"),
             *("--call", "/blockcopy/annotate=seen from Foxglove", "--call", "/blockcopy/redo"),
         )
         code, stderr = session.finish()
