@@ -15,6 +15,9 @@ import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
+
+import zenoh
 
 from recorder.recover import RecoveryError, is_finished, recover, recover_in_place
 from runtime.bus import Bus, Inbox
@@ -30,7 +33,7 @@ from runtime.messages import (
 )
 from runtime.recording import ABANDONED_DIR, RecordingError, RecordingWriter, SessionMetadata, trial_file_name
 from runtime.role import RoleContext
-from runtime.scene import SceneBuilder
+from runtime.scene import LIVE_LOG_TIME, SceneBuilder
 
 log = logging.getLogger(__name__)
 
@@ -127,6 +130,8 @@ class Recorder:
         self.game_state_key = ctx.keys.data(*GAME_STATE)
         #: ``t_ns`` of the newest game state written (the game publishes one at >= 30 Hz).
         self.game_state_ns: int | None = None
+        #: Where the scene messages written go live (the viewer's), if the session has a viewer.
+        self.live: LiveScene | None = None
 
     def open(self, control: SessionControl) -> None:
         self.close()
@@ -148,7 +153,7 @@ class Recorder:
             extra=cfg.recording_extra(control.trial),
         )
         self.writer = RecordingWriter(
-            path, meta, config_yaml=cfg.to_yaml(), scene=SceneBuilder.for_config(cfg)
+            path, meta, config_yaml=cfg.to_yaml(), scene=SceneBuilder.for_config(cfg), on_scene=self.live
         )
         self.game_state_ns = None
         self.trial = control
@@ -214,6 +219,26 @@ class Recorder:
         return self.game_state_ns is None or self.game_state_ns >= end_ns
 
 
+class LiveScene:
+    """The recorder's live copy of the scene channels it writes, for the live view
+    (``roles.viewer``): each message on ``@scene/<name>`` as it is written, its log time in the
+    attachment (:data:`runtime.scene.LIVE_LOG_TIME`). The view then shows the recording's own
+    scene, made once. Best effort: a sample the transport cannot take at once is dropped
+    (congestion control DROP), never the recorder slowed."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.bus = bus
+        self._pubs: dict[str, Any] = {}
+
+    def __call__(self, topic: str, payload: bytes, log_ns: int) -> None:
+        pub = self._pubs.get(topic)
+        if pub is None:
+            pub = self._pubs[topic] = self.bus.session.declare_publisher(
+                self.bus.keys.scene(topic), congestion_control=zenoh.CongestionControl.DROP
+            )
+        pub.put(payload, attachment=LIVE_LOG_TIME.pack(log_ns))
+
+
 def main(ctx: RoleContext) -> int:
     # Bounded: when the writer falls behind, the zenoh callback blocks, which pushes back through
     # the transport to the publishers (congestion control BLOCK) instead of growing without limit
@@ -226,6 +251,8 @@ def main(ctx: RoleContext) -> int:
     with ctx.open_bus() as bus:
         clock = ctx.clock
         bus.subscribe_raw(ctx.keys.all_data, lambda k, p: inbox.put((k, p, clock.now_ns())))
+        if ctx.config.roles.viewer is not None:
+            recorder.live = LiveScene(bus)
         bus.set_state("ready", "idle")
         while True:
             for control in ctx.controls.take():

@@ -452,6 +452,13 @@ class Bus:
         self._declared.append(sub)
         return sub
 
+    def undeclare(self, declared: Any) -> None:
+        """Undeclare a subscriber (or queryable) of this bus before the bus closes."""
+        with contextlib.suppress(ValueError):
+            self._declared.remove(declared)
+        with contextlib.suppress(zenoh.ZError):
+            declared.undeclare()
+
     def wait_for_role(self, role: str, timeout_s: float) -> bool:
         """Wait until ``role``'s liveliness token is seen."""
         deadline = time.monotonic() + timeout_s

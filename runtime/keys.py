@@ -85,6 +85,20 @@ class SessionKeys:
         """The launcher's queryable for the experimenter's requests (pause, redo, annotate ...)."""
         return f"{self.prefix}/@request"
 
+    def scene(self, topic: str) -> str:
+        """The recorder's live copy of a scene channel (``/scene/update`` → ``@scene/update``),
+        for the live view: the scene messages it writes, as it writes them."""
+        return f"{self.prefix}/@scene/{_check_chunk(topic.removeprefix('/scene/'), 'scene topic')}"
+
+    @property
+    def all_scene(self) -> str:
+        return f"{self.prefix}/@scene/*"
+
+    @staticmethod
+    def scene_topic(key: str) -> str:
+        """The scene channel of a :meth:`scene` key (``.../@scene/update`` → ``/scene/update``)."""
+        return "/scene/" + key.rsplit("/", 1)[1]
+
     @property
     def clock(self) -> str:
         """The launcher's clock queryable: replies with its host time in ns."""

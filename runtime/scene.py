@@ -30,6 +30,7 @@ validates every message against the package itself.
 from __future__ import annotations
 
 import json
+import struct
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,9 @@ SCENE_SCHEMAS = {
     SCENE_INTENT_TOPIC: "blockcopy.scene.Intent",
     SCENE_EVENTS_TOPIC: "blockcopy.scene.Event",
 }
+#: The attachment of a live scene sample (``bc/<session>/@scene/<name>``, the recorder's copy for
+#: the live view): its log time in session ns, as written to the recording.
+LIVE_LOG_TIME = struct.Struct("<q")
 SCHEMA_DIR = Path(__file__).resolve().parent / "foxglove_schemas"
 #: The four block types' colours (RGBA 0..1), as the game draws their dark half.
 BLOCK_COLOURS = ((0.15, 0.15, 0.15), (0.35, 0.35, 0.75), (0.75, 0.35, 0.35), (0.35, 0.65, 0.35))

@@ -25,6 +25,8 @@ PUBLISHERS: dict[str, tuple[str, ...]] = {r.name: r.key_chunks for r in (LAUNCHE
 #: The users who may ask the launcher to pause, redo, abort or annotate (runtime/experimenter.py):
 #: the experimenter at a terminal (``blockcopy control``) and the live view, on their behalf.
 EXPERIMENTERS = ("experimenter", "viewer")
+#: The user who publishes the live scene (``@scene/*``): the recorder, which makes it.
+SCENE_PUBLISHER = "recorder"
 
 
 class SecurityError(Exception):
@@ -129,10 +131,10 @@ def apply_router(conf: zenoh.Config, section: SecuritySection, session_id: str) 
 
 
 def access_control(keys: SessionKeys) -> dict[str, Any]:
-    """Deny by default; everyone may subscribe and receive; each user publishes only its keys;
-    only the :data:`EXPERIMENTERS` may send the launcher requests."""
+    """Deny by default; everyone may subscribe and receive; each user publishes only its keys (the
+    recorder its live scene too); only the :data:`EXPERIMENTERS` may send the launcher requests."""
     p = keys.prefix
-    readable = [keys.all_data, keys.all_status, keys.all_alive, keys.control, keys.clock]
+    readable = [keys.all_data, keys.all_status, keys.all_alive, keys.control, keys.clock, keys.all_scene]
     rules: list[dict[str, Any]] = [
         _rule(
             "subscribe",
@@ -168,6 +170,8 @@ def access_control(keys: SessionKeys) -> dict[str, Any]:
     ]
     for role, chunks in PUBLISHERS.items():
         own = [f"{p}/{chunk}/**" for chunk in chunks] + [keys.status(role)]
+        if role == SCENE_PUBLISHER:
+            own.append(keys.all_scene)  # its live copy of the scene it records, for the viewer
         rules.append(_rule(f"publish-{role}", ["put", "delete"], ["ingress"], own))
         rules.append(_rule(f"alive-{role}", ["liveliness_token"], ["ingress"], [keys.alive(role)]))
         policies.append(

@@ -3,20 +3,21 @@ controls as services.
 
 It serves the channels a recording has, as they arrive: the scene channels
 (:mod:`runtime.scene`: ``/scene/update``, ``/scene/transforms``, ``/scene/intent`` at 10 Hz of
-session time, ``/scene/events`` as they happen) and, with ``roles.viewer.raw`` (the default),
-every data key of the session in its ``blockcopy.<Message>`` JSON schema. Times are session
-times, as in the recordings, and the server's clock is the session clock (``Time`` capability).
-The server is Foxglove's own (the ``foxglove-sdk`` package), bound to ``roles.viewer.host``
-(loopback by default) and ``port``.
+session time, ``/scene/events`` as they happen), the ones the recorder writes, while a trial
+records, and, with ``roles.viewer.raw`` (the default), every data key of the session in its
+``blockcopy.<Message>`` JSON schema. Times are session times, as in the recordings, and the
+server's clock is the session clock (``Time`` capability). The server is Foxglove's own (the
+``foxglove-sdk`` package), bound to ``roles.viewer.host`` (loopback by default) and ``port``.
 
 Services for Foxglove's Service Call panel (request ``{"text": "..."}``, JSON): ``/blockcopy/pause``,
 ``/resume``, ``/redo``, ``/abort``, ``/annotate`` and ``/status``, forwarded to the launcher as
 :class:`runtime.messages.ExperimenterRequest` (:mod:`runtime.experimenter`), naming the client.
 
-The viewer never slows the session: zenoh keeps each stream's samples in a ring that drops its
-oldest when the viewer falls behind (no Python runs per sample on zenoh's thread), and a client
-too slow for the stream loses messages in the server's own per-client queue. It takes in the
-streams the scene is made from, and any other data key only once a client subscribes to it.
+The viewer never slows the session and costs it little: it makes no scene of its own (the
+recorder's, made once, comes on ``@scene/<name>``), takes in a raw data key only while a client
+subscribes to it, and runs nothing on zenoh's thread. Zenoh keeps each subscription's samples in a
+ring that drops its oldest when the viewer falls behind, and a client too slow for a stream loses
+messages in the server's own per-client queue.
 """
 
 from __future__ import annotations
@@ -30,35 +31,15 @@ from functools import partial
 from typing import Any
 
 import foxglove
-import msgspec
 from foxglove import Schema
 from foxglove.websocket import Capability, ServerListener
 
 from runtime.bus import Bus
 from runtime.experimenter import request
-from runtime.keys import STREAM_TYPES
-from runtime.messages import (
-    MESSAGE_TYPES,
-    ExperimenterReply,
-    ExperimenterRequest,
-    Message,
-    MessageError,
-    decode,
-    encode,
-    json_schema_bytes,
-)
+from runtime.keys import STREAM_TYPES, SessionKeys
+from runtime.messages import MESSAGE_TYPES, ExperimenterReply, ExperimenterRequest, encode, json_schema_bytes
 from runtime.role import RoleContext
-from runtime.scene import SCENE_SCHEMAS, SceneBuilder, encode_scene, schema_bytes
-from runtime.streams import (
-    FUSION_GAZE,
-    GAME_EVENTS,
-    GAME_ROBOT,
-    GAME_STATE,
-    INTENT_PICK,
-    INTENT_PLACE,
-    LAUNCHER_EVENTS,
-    OPTITRACK_POSE,
-)
+from runtime.scene import LIVE_LOG_TIME, SCENE_SCHEMAS, schema_bytes
 
 log = logging.getLogger(__name__)
 
@@ -83,36 +64,23 @@ def _schema(name: str, body: dict[str, Any]) -> Schema:
     return Schema(name=name, encoding="jsonschema", data=json.dumps(body).encode())
 
 
-class _Stamp(msgspec.Struct):
-    """Only the time of a message (the rest of its JSON is skipped, not decoded)."""
-
-    t_ns: int
-
-
-_stamp = msgspec.json.Decoder(_Stamp)
-#: Scene inputs of which the scene needs only the newest at each update: kept as their payload and
-#: decoded when a game state makes an update (10 Hz), not at their own rate (75-120 Hz).
-LATEST_ONLY = frozenset({"ScreenGaze", "RigidBodyPose", "RobotTip", "IntentPrediction"})
-
-
 class LiveView:
-    """Forwards the session's samples to the server's channels; makes the scene.
+    """Forwards the session's samples to the server's channels.
 
-    Per sample it does only what the view needs: a raw channel's payload goes to the server as
-    it is (the server drops it when no client subscribes); gaze, pose, robot and intent samples
-    are kept as payloads and decoded only when a game state makes the next scene update, whose
-    state is decoded then too (its time is read without decoding the rest). The scene is the one
-    the recordings have, from the newest of each input at each update.
+    The scene comes made: the recorder publishes every scene message it writes on
+    ``@scene/<name>`` with its log time (:class:`recorder.role.LiveScene`), so the view shows the
+    recording's own scene, made once, and takes in nothing at the data's rates unless a client
+    subscribes to a raw channel, whose samples then go to the server as they are (stamped with
+    when the view took them in).
     """
 
-    def __init__(self, ctx: RoleContext, context: foxglove.Context, raw: bool) -> None:
-        self.ctx, self.context, self.raw = ctx, context, raw
-        self.scene = SceneBuilder.for_config(ctx.config)
+    def __init__(self, ctx: RoleContext, context: foxglove.Context) -> None:
+        self.ctx, self.context = ctx, context
         self.prefix = ctx.keys.prefix + "/"
+        self.scene_prefix = ctx.keys.all_scene.removesuffix("*")
         self.channels: dict[str, foxglove.Channel] = {}
         self.counts: dict[str, int] = {}
-        self._kinds: dict[str, tuple[str, type[Message]] | None] = {}
-        self._latest: dict[str, tuple[str, bytes]] = {}  # key: (type name, payload)
+        self._raw: dict[str, Any] = {}  # data key: its channel (None: not a stream of the session)
 
     def channel(self, topic: str, schema_name: str, schema: Callable[[], bytes]) -> Any:
         """The server's channel for ``topic`` (its ``BaseChannel``: logging bytes, no Python
@@ -127,55 +95,50 @@ class LiveView:
             )
         return ch.base
 
-    def advertise(self) -> None:
-        """A channel for every data key of the session (clients see them all, and subscribe)."""
+    def advertise(self, raw: bool) -> None:
+        """The scene's channels, and with ``raw`` a channel for every data key of the session:
+        clients see them all from the start, and subscribe."""
+        for topic, name in SCENE_SCHEMAS.items():
+            self.channel(topic, name, partial(schema_bytes, name))
+        if not raw:
+            return
         for (role, stream), type_name in STREAM_TYPES.items():
             cls = MESSAGE_TYPES[type_name]
             self.channel(
                 self.ctx.keys.data(role, stream), f"blockcopy.{type_name}", partial(json_schema_bytes, cls)
             )
 
-    def _kind(self, key: str) -> tuple[str, type[Message]] | None:
+    def _raw_channel(self, key: str) -> Any:
+        """The server's channel of a data key of the session (None: not one of its streams)."""
         parts = key[len(self.prefix) :].split("/") if key.startswith(self.prefix) else []
         type_name = STREAM_TYPES.get((parts[0], parts[1])) if len(parts) == 2 else None
-        return None if type_name is None else (type_name, MESSAGE_TYPES[type_name])
+        if type_name is None:
+            return None
+        cls = MESSAGE_TYPES[type_name]
+        return self.channel(key, f"blockcopy.{type_name}", partial(json_schema_bytes, cls))
 
-    def forward(self, key: str, payload: bytes, recv_ns: int) -> None:
-        if key not in self._kinds:
-            self._kinds[key] = self._kind(key)
-        kind = self._kinds[key]
-        if kind is None:
-            self._count("unknown_key")
-            return
-        type_name, cls = kind
-        if self.raw:
-            self.channel(key, f"blockcopy.{type_name}", partial(json_schema_bytes, cls)).log(payload, recv_ns)
-        if type_name in LATEST_ONLY:
-            self._latest[key] = (type_name, payload)
-        elif type_name == "GameState":
-            try:
-                due = self.scene.due(_stamp.decode(payload).t_ns)
-            except (msgspec.DecodeError, msgspec.ValidationError):
-                self._count("malformed")
-                return
-            if due:
-                for name, latest in self._latest.values():
-                    self._observe(latest, MESSAGE_TYPES[name], recv_ns)
-                self._latest.clear()
-                self._observe(payload, cls, recv_ns)
-        elif type_name in ("GameEvent", "SessionEvent"):
-            self._observe(payload, cls, recv_ns)
-
-    def _observe(self, payload: bytes, cls: type[Message], recv_ns: int) -> None:
+    def forward(self, key: str, payload: bytes, attachment: bytes | None, recv_ns: int) -> None:
         try:
-            msg = decode(payload, cls)
-        except MessageError:
-            self._count("malformed")
+            raw = self._raw[key]
+        except KeyError:
+            if key.startswith(self.scene_prefix):
+                self._scene(key, payload, attachment)
+                return
+            raw = self._raw[key] = self._raw_channel(key)
+        if raw is None:
+            self._count("unknown_key")
+        else:
+            raw.log(payload, recv_ns)
+
+    def _scene(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        topic = SessionKeys.scene_topic(key)
+        name = SCENE_SCHEMAS.get(topic)
+        if name is None or attachment is None or len(attachment) != LIVE_LOG_TIME.size:
+            self._count("malformed_scene")
             return
-        for topic, scene_msg in self.scene.observe(msg):
-            name = SCENE_SCHEMAS[topic]
-            self.channel(topic, name, partial(schema_bytes, name)).log(encode_scene(scene_msg), recv_ns)
-            self._count(f"sent:{topic}")
+        (log_ns,) = LIVE_LOG_TIME.unpack(attachment)
+        self.channel(topic, name, partial(schema_bytes, name)).log(payload, max(0, log_ns))
+        self._count(f"sent:{topic}")
 
     def _count(self, name: str) -> None:
         self.counts[name] = self.counts.get(name, 0) + 1
@@ -232,67 +195,78 @@ def services(bus: Bus, request_key: str) -> list[foxglove.Service]:
     ]
 
 
-#: The streams the scene is made from: always taken in. Every other data key is taken in only
-#: once a client subscribes to its channel (each sample costs the viewer tens of microseconds).
-SCENE_STREAMS = (
-    FUSION_GAZE,
-    OPTITRACK_POSE,
-    GAME_STATE,
-    GAME_EVENTS,
-    GAME_ROBOT,
-    INTENT_PICK,
-    INTENT_PLACE,
-    LAUNCHER_EVENTS,
-)
-
-
 class Subscriptions(ServerListener):
-    """The zenoh subscriptions of the view: the scene's streams from the start, a raw channel's
-    key from the first client's subscription to it on (kept until the session ends). Each keeps
-    its samples in a ring in zenoh (:meth:`runtime.bus.Bus.subscribe_ring`), taken by
-    :meth:`take` from the main loop: nothing of the viewer runs on zenoh's thread, and a viewer
-    that falls behind loses its oldest samples, never the session's time."""
+    """The zenoh subscriptions of the view: the recorder's scene for the whole session (pinned), a
+    raw channel's key while at least one client subscribes to it. Each keeps its samples in a ring
+    in zenoh (:meth:`runtime.bus.Bus.subscribe_ring`), taken by :meth:`take` from the main loop:
+    nothing of the viewer runs on zenoh's thread, and a viewer that falls behind loses its oldest
+    samples, never the session's time.
+
+    The server's listener calls (its thread) only note who subscribes to what; the zenoh
+    subscriptions are declared and undeclared by :meth:`take`, on the main loop."""
 
     def __init__(self, bus: Bus) -> None:
         self.bus = bus
-        self.keys: set[str] = set()
-        self._subs: list[Any] = []
+        self.pinned: set[str] = set()
+        self._subs: dict[str, Any] = {}
+        self._clients: dict[str, set[int]] = {}  # key: the ids of the clients subscribed to it
         self._lock = threading.Lock()
 
-    def want(self, key: str) -> None:
-        with self._lock:
-            if key in self.keys:
-                return
-            self.keys.add(key)
-            self._subs.append(self.bus.subscribe_ring(key, RING_SIZE))
-        self.bus.count("subscriptions")
+    def pin(self, key: str) -> None:
+        """Take in ``key`` whether or not a client subscribes to it (the scene)."""
+        self.pinned.add(key)
+        self._sync()
 
-    def take(self, limit: int) -> list[tuple[str, bytes]]:
-        """Up to ``limit`` samples of each subscription, as ``(key, payload)``."""
+    @property
+    def keys(self) -> set[str]:
+        """The keys taken in now."""
+        return set(self._subs)
+
+    def _sync(self) -> None:
+        """Declare the subscriptions wanted and not yet declared, undeclare the others."""
         with self._lock:
-            subs = list(self._subs)
+            wanted = self.pinned | {k for k, ids in self._clients.items() if ids}
+        for key in wanted - self._subs.keys():
+            self._subs[key] = self.bus.subscribe_ring(key, RING_SIZE)
+            self.bus.count("subscriptions")
+        for key in self._subs.keys() - wanted:
+            self.bus.undeclare(self._subs.pop(key))
+            self.bus.count("unsubscriptions")
+
+    def take(self, limit: int) -> list[tuple[str, bytes, bytes | None]]:
+        """Up to ``limit`` samples of each subscription, as ``(key, payload, attachment)``."""
+        self._sync()
         out = []
-        for sub in subs:
+        for sub in self._subs.values():
             for _ in range(limit):
                 sample = sub.try_recv()
                 if sample is None:
                     break
-                out.append((str(sample.key_expr), sample.payload.to_bytes()))
+                attachment = sample.attachment
+                out.append(
+                    (
+                        str(sample.key_expr),
+                        sample.payload.to_bytes(),
+                        None if attachment is None else attachment.to_bytes(),
+                    )
+                )
         return out
 
     def on_subscribe(self, client: Any, channel: Any) -> None:  # the server's thread
         if channel.topic.startswith(self.bus.keys.prefix + "/"):
-            self.want(channel.topic)
+            with self._lock:
+                self._clients.setdefault(channel.topic, set()).add(client.id)
 
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        pass
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:  # also when a client leaves
+        with self._lock:
+            self._clients.get(channel.topic, set()).discard(client.id)
 
 
 def main(ctx: RoleContext) -> int:
     cfg = ctx.config.roles.viewer
     assert cfg is not None
     context = foxglove.Context()
-    view = LiveView(ctx, context, cfg.raw)
+    view = LiveView(ctx, context)
     clock = ctx.clock
     with ctx.open_bus() as bus:
         subs = Subscriptions(bus)
@@ -320,17 +294,15 @@ def main(ctx: RoleContext) -> int:
         url = f"ws://{cfg.host}:{server.port}"
         log.info("live view on %s", url)
         try:
-            if cfg.raw:
-                view.advertise()  # every channel of the session, to subscribe to
-            for stream in SCENE_STREAMS:
-                subs.want(ctx.keys.data(*stream))
+            view.advertise(cfg.raw)
+            subs.pin(ctx.keys.all_scene)
             bus.set_state("ready", url)
             next_time = 0.0
             while not ctx.stop.is_set():
                 batch = subs.take(512)
                 now_ns = clock.now_ns()  # when taken in: within POLL_S of arriving
-                for key, payload in batch:
-                    view.forward(key, payload, now_ns)
+                for key, payload, attachment in batch:
+                    view.forward(key, payload, attachment, now_ns)
                 if time.monotonic() >= next_time:
                     server.broadcast_time(max(0, now_ns))
                     next_time = time.monotonic() + TIME_PERIOD_S

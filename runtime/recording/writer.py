@@ -94,7 +94,8 @@ class RecordingWriter:
 
     ``monotonic_ns`` times the periodic flush (at least every 200 ms of real time, so a crash
     loses less than 250 ms of data). With ``scene``, the Foxglove scene channels it makes from the
-    messages written (:mod:`runtime.scene`) are written alongside them.
+    messages written (:mod:`runtime.scene`) are written alongside them, and each is handed to
+    ``on_scene(topic, payload, log_time_ns)`` once written (the recorder's live copy).
     """
 
     path: Path
@@ -104,6 +105,7 @@ class RecordingWriter:
     monotonic_ns: Callable[[], int] = time.monotonic_ns
     stats: dict[str, ChannelStats] = field(default_factory=dict)
     scene: SceneBuilder | None = None
+    on_scene: Callable[[str, bytes, int], None] | None = None
     fast_chunks: InitVar[bool] = True
 
     def __post_init__(self, fast_chunks: bool) -> None:
@@ -179,9 +181,10 @@ class RecordingWriter:
         stats = self.stats[topic]
         seq = stats.messages
         stats.see(seq)
-        self._writer.add_message(
-            channel, log_ns, encode_scene(message), publish_time=publish_ns, sequence=seq
-        )
+        payload = encode_scene(message)
+        self._writer.add_message(channel, log_ns, payload, publish_time=publish_ns, sequence=seq)
+        if self.on_scene is not None:
+            self.on_scene(topic, payload, log_ns)
 
     def write(self, key: str, msg: Message, log_time_ns: int) -> None:
         self.write_raw(key, type(msg).__name__, encode(msg), log_time_ns, msg)

@@ -18,7 +18,7 @@ import pytest
 from runtime.launcher import free_port
 from runtime.messages import SessionEvent
 from runtime.recording import read_messages
-from tests.support.sessions import REPO, running_session, wait_for_trial
+from tests.support.sessions import REPO, running_session, wait_for_trial, watching_status
 
 CHECK_DIR = REPO / "tools" / "mcap-check"
 NODE = shutil.which("node")
@@ -36,8 +36,8 @@ EXPECTED_HZ = {
     "/scene/update": 10.0,
     "/scene/transforms": 10.0,
     "/scene/intent": 10.0,
-    "fusion/gaze": 75.0,
-    "fusion/tip": 120.0,  # not a stream of the scene: taken in once a client subscribes to it
+    "fusion/gaze": 75.0,  # the raw streams: taken in while a client subscribes to them
+    "fusion/tip": 120.0,
 }
 
 
@@ -78,12 +78,18 @@ def test_foxglove_client_sees_the_scene_gaze_and_intent_and_calls_the_controls(
     with running_session("configs/ci-predictor.yaml", tmp_path, *settings) as session:
         wait_for_port(port, session.proc)
         wait_for_trial(session)  # redo and pause ask for a running trial
-        seen = live_check(
-            port,
-            6.0,
-            *("--subscribe", "/scene/", "--subscribe", "fusion/", "--subscribe", "/intent/"),
-            *("--call", "/blockcopy/annotate=seen from Foxglove", "--call", "/blockcopy/redo"),
-        )
+        with watching_status(session, "viewer") as statuses:
+            seen = live_check(
+                port,
+                6.0,
+                *("--subscribe", "/scene/", "--subscribe", "fusion/", "--subscribe", "/intent/"),
+                *("--call", "/blockcopy/annotate=seen from Foxglove", "--call", "/blockcopy/redo"),
+            )
+            # the client has gone: the streams only it wanted (fusion/tip, fusion/clock) are let go
+            deadline = time.monotonic() + 30
+            while not (statuses and statuses[-1].counters.get("unsubscriptions", 0) >= 1):
+                assert time.monotonic() < deadline, statuses[-1:] or "no heartbeat of the viewer"
+                time.sleep(0.2)
         code, stderr = session.finish()
     assert code == 0, stderr[-3000:]
     assert f"live view: ws://127.0.0.1:{port}" in stderr
@@ -124,12 +130,13 @@ def test_foxglove_client_sees_the_scene_gaze_and_intent_and_calls_the_controls(
         for stream, seqs in streams.items():
             ordered = sorted(seqs)
             assert ordered == list(range(ordered[0], ordered[0] + len(ordered))), f"gap in {stream} of {path}"
-    # Everything the recorder took in while the client watched reached the client too (the
-    # predictor's rate is what it manages on this machine: the newest of a backlog).
+    # Everything the recorder took in or made while the client watched reached the client too
+    # (the predictor's rate is what it manages on this machine: the newest of a backlog; the
+    # scene's messages are the recording's, with their log times).
     first = files[0]  # the client watched the first attempt (it asked for the redo at half-time)
     for topic, ch in channels.items():
-        if not topic.startswith("bc/"):
-            continue
+        if not topic.startswith("bc/") and topic not in EXPECTED_HZ:
+            continue  # /scene/events: none may fall in the client's seconds
         taken = sum(
             1
             for path in files

@@ -92,6 +92,8 @@ def test_each_role_publishes_only_its_own_keys(bus_setup: tuple[SessionConfig, s
             Bus(settings(endpoint, client_security(sec, "eyetracker")), "eyetracker", clock()) as eyetracker,
         ):
             assert recorder.wait_for_role("optitrack", 5.0)  # liveliness passes the access control
+            scene_seen: list[tuple[str, bytes]] = []
+            eyetracker.subscribe_raw(keys.all_scene, lambda k, p: scene_seen.append((k, p)))
             time.sleep(0.2)
             for _ in range(5):
                 optitrack.session.put(keys.data("optitrack", "pose"), b"own")
@@ -99,11 +101,14 @@ def test_each_role_publishes_only_its_own_keys(bus_setup: tuple[SessionConfig, s
                 optitrack.session.put(keys.status("eyetracker"), b"forged")
                 optitrack.session.put(keys.control, b"forged")
                 eyetracker.session.put(keys.data("eyetracker", "gaze"), b"own")
+                recorder.session.put(keys.scene("/scene/update"), b"own")  # the live scene: its only
+                optitrack.session.put(keys.scene("/scene/update"), b"forged")
             time.sleep(0.5)
     assert received.count((keys.data("optitrack", "pose"), b"own")) == 5
     assert received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
     assert not [r for r in received if r[1] == b"forged"]
     assert any(k == keys.status("optitrack") for k, _ in received)  # its own heartbeat
+    assert scene_seen == [(keys.scene("/scene/update"), b"own")] * 5
 
 
 def test_clock_syncs_across_the_secured_bus(bus_setup: tuple[SessionConfig, str]) -> None:

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from itertools import pairwise
+from pathlib import Path
+
+from mcap.reader import make_reader
 
 from runtime.config import load_config_text
+from runtime.keys import SessionKeys
 from runtime.messages import (
     Candidate,
     GameEvent,
@@ -16,6 +20,7 @@ from runtime.messages import (
     ScreenGaze,
     SessionEvent,
 )
+from runtime.recording import RecordingWriter
 from runtime.scene import (
     SCENE_EVENTS_TOPIC,
     SCENE_INTENT_TOPIC,
@@ -25,6 +30,7 @@ from runtime.scene import (
 )
 
 MS = 1_000_000
+GAME_STATE_KEY, GAZE_KEY, EVENTS_KEY = "bc/S1/game/state", "bc/S1/fusion/gaze", "bc/S1/game/events"
 
 
 def state(t_ns: int, held: bool = False) -> GameState:
@@ -145,3 +151,34 @@ def test_the_plot_and_the_events_that_a_layout_reads() -> None:
     }
     ((_, ev),) = scene.observe(SessionEvent(t_ns=8, kind="annotation", role="experimenter", detail="a: b"))
     assert ev["source"] == "launcher" and ev["kind"] == "annotation" and ev["detail"] == "experimenter a: b"
+
+
+def test_the_live_copy_is_what_the_recording_holds(tmp_path: Path) -> None:
+    """The recorder hands the live view each scene message it writes: the same bytes, the same log
+    time, in the same order (``on_scene``)."""
+    live: list[tuple[str, bytes, int]] = []
+    path = tmp_path / "scene.mcap"
+    with RecordingWriter(path, {"study": "scene"}, scene=builder(), on_scene=lambda *m: live.append(m)) as w:
+        for i in range(30):
+            t = i * 16 * MS
+            w.write(GAME_STATE_KEY, state(t, held=i > 15), t + MS)
+            w.write(
+                GAZE_KEY,
+                ScreenGaze(t_ns=t, seq=i, valid=True, on_screen=True, x_mm=300.0, y_mm=200.0),
+                t + 2 * MS,
+            )
+        w.write(EVENTS_KEY, GameEvent(t_ns=500 * MS, trial=0, kind="pick", object_id="stock/0"), 501 * MS)
+    with path.open("rb") as f:
+        written = [
+            (channel.topic, message.data, message.log_time)
+            for _, channel, message in make_reader(f).iter_messages(log_time_order=False)
+            if channel.topic.startswith("/scene/")
+        ]
+    assert {topic for topic, _, _ in live} == {
+        "/scene/update",
+        "/scene/transforms",
+        "/scene/intent",
+        SCENE_EVENTS_TOPIC,
+    }
+    assert live == written
+    assert all(SessionKeys.scene_topic(SessionKeys("S1").scene(topic)) == topic for topic, _, _ in live)
