@@ -138,9 +138,13 @@ class BlockCopyGame:
         return self._stock[block_type]
 
     def gripper_progress(self, t_ns: int) -> float:
-        """Fraction of the running animation done at ``t_ns``; 1.0 when closed, 0.0 when open."""
+        """Fraction of the running animation done at ``t_ns``; 1.0 when closed, 0.0 when open.
+        While paused, the fraction done when the pause began (the animation waits)."""
         if self._gripper in ("closing", "opening"):
-            elapsed_ns = max(t_ns, self._now_ns) - self._anim_start_ns
+            at_ns = max(t_ns, self._now_ns)
+            if self._paused_ns is not None:
+                at_ns = min(at_ns, self._paused_ns)
+            elapsed_ns = at_ns - self._anim_start_ns
             return min(1.0, max(0.0, elapsed_ns / self.params.gripper_ns))
         return 1.0 if self._gripper == "closed" else 0.0
 
@@ -219,6 +223,7 @@ class BlockCopyGame:
             to_place=self.params.to_place,
             highlight_id=highlight_id,
             tip_t_ns=self._tip_t_ns,
+            paused=self.paused,
         )
 
     # --- handle events ------------------------------------------------------------------------

@@ -136,7 +136,7 @@ class Renderer:
         if self._font is None:
             pygame.font.init()
             self._font = pygame.font.Font(None, max(12, self.size_px[1] // 30))
-        status = "running" if state.running else "stopped"
+        status = "running" if state.running else "paused" if state.paused else "stopped"
         text = f"trial {state.trial}   placed {state.placed}/{state.to_place}   {status}"
         image = self._font.render(text, True, TEXT)
         surface.blit(image, (self.size_px[1] // 90, self.size_px[1] // 90))

@@ -234,6 +234,8 @@ class GameState(Message, frozen=True, kw_only=True):
     #: The time of the newest tip sample the game has taken in (None before the first): on a
     #: loaded machine it lags ``t_ns``, and a handle event waits for a tip as new as itself.
     tip_t_ns: TimeNs | None = None
+    #: Held by the experimenter's pause (``running`` is false meanwhile).
+    paused: bool = False
 
 
 GameEventKind: TypeAlias = Literal[

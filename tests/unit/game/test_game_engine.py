@@ -307,3 +307,21 @@ def test_refills_are_random_but_reproducible() -> None:
             driver.wait(GRIP_NS)
         orientations.append(seen)
     assert orientations[0] == orientations[1]
+
+
+def test_a_pause_holds_the_gripper_and_the_input_and_says_so() -> None:
+    d = started()
+    d.move(*d.game.layout.stock_centres_mm[0])
+    d.press("trigger_down")
+    d.wait(GRIP_NS // 2)
+    d.events += d.game.pause(d.t_ns)
+    held = d.state()
+    assert held.paused and not held.running and held.gripper == "closing"
+    d.wait(10 * GRIP_NS)
+    assert d.press("trigger_up") == []  # ignored while paused
+    assert d.state().gripper == "closing" and d.state().gripper_progress == held.gripper_progress
+    d.events += d.game.resume(d.t_ns)
+    assert not d.state().paused and d.state().running
+    d.wait(GRIP_NS // 2 + 1_000_000)
+    assert d.state().gripper == "closed" and d.state().held is not None
+    assert [e.kind for e in d.events if e.kind in ("paused", "resumed")] == ["paused", "resumed"]
