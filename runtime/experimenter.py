@@ -81,6 +81,8 @@ class ExperimenterDesk:
         #: When the trial last went on (monotonic): its start, or its latest resume. While it is
         #: paused, the time of the latest :meth:`serve`: the trial's timeout counts from here.
         self.running_since = now()
+        self._paused_at: float | None = None  # monotonic
+        self._paused_before_s = 0.0  # the running trial's earlier pauses, in real seconds
         self.counts: dict[str, int] = {}
         self.stopping = False  # aborted: every later request is refused
 
@@ -94,9 +96,16 @@ class ExperimenterDesk:
 
     def start_trial(self, index: int) -> None:
         self.trial, self.paused, self.running_since = index, False, self._now()
+        self._paused_at, self._paused_before_s = None, 0.0
 
     def end_trial(self) -> None:
         self.trial, self.paused = None, False
+
+    def paused_s(self) -> float:
+        """How long the running trial has been paused, in real seconds (the pause going on too):
+        a trial bound by ``session.duration_s`` runs that much longer."""
+        ongoing = self._now() - self._paused_at if self._paused_at is not None else 0.0
+        return self._paused_before_s + ongoing
 
     def progress_since(self, since: float) -> float:
         """A wait's last progress, counting a paused trial as progressing (its timeout waits)."""
@@ -158,14 +167,17 @@ class ExperimenterDesk:
                 return answer(False, f"trial {trial} is already paused"), None
             self._record("paused", said)
             self._send("pause_trial")
-            self.paused = True
+            self.paused, self._paused_at = True, self._now()
             return answer(True, f"trial {trial} paused"), None
         if r.command == "resume":
             if not self.paused:
                 return answer(False, f"trial {trial} is not paused"), None
             self._record("resumed", said)
             self._send("resume_trial")
-            self.paused, self.running_since = False, self._now()
+            now = self._now()
+            if self._paused_at is not None:
+                self._paused_before_s += now - self._paused_at
+            self.paused, self.running_since, self._paused_at = False, now, None
             return answer(True, f"trial {trial} resumed"), None
         # redo
         self._record("trial_redo", said)

@@ -561,9 +561,13 @@ class Launcher:
         else:
             duration_s = cfg.session.duration_s or 10.0
             end_ns = start_ns + int(duration_s * 1e9)
-            self.wait_until(
-                lambda: self.clock.now_ns() >= end_ns, duration_s / cfg.session.time_scale + 30, ""
-            )
+            scale = cfg.session.time_scale
+
+            def over() -> bool:  # the duration, not counting the pauses
+                paused_ns = int(self.desk.paused_s() * scale * 1e9)
+                return not self.desk.paused and self.clock.now_ns() >= end_ns + paused_ns
+
+            self.wait_until(over, duration_s / scale + 30, "")
             if cfg.roles.replayed_from() is not None:
                 drained, progress = self.replay_drained()
                 self.wait_until(

@@ -99,6 +99,24 @@ def test_a_paused_trial_does_not_time_out(desk: Desk) -> None:
     assert desk.desk.progress_since(450.0) == 450.0  # after, the wait's own progress counts again
 
 
+def test_the_pauses_of_a_trial_are_added_up(desk: Desk) -> None:
+    """What lengthens a trial bound by ``session.duration_s``: its pauses, the one going on too."""
+    desk.desk.start_trial(0)
+    desk.now = 110.0
+    desk.ask("pause")
+    desk.now = 140.0
+    assert desk.desk.paused_s() == 30.0
+    desk.ask("resume")
+    desk.now = 200.0
+    desk.ask("pause")
+    desk.now = 205.0
+    desk.ask("resume")
+    desk.now = 300.0
+    assert desk.desk.paused_s() == 35.0
+    desk.desk.start_trial(1)  # a new trial starts from nothing
+    assert desk.desk.paused_s() == 0.0
+
+
 def test_redo_and_abort_answer_first_then_raise(desk: Desk) -> None:
     desk.desk.start_trial(1)
     reply, raised = desk.ask("redo", "lost the robot")
