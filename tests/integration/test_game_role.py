@@ -173,6 +173,8 @@ def test_game_role_picks_publishes_state_at_rate_and_stops(session: Session) -> 
         trial_shot = session.shots.with_name("game-trial01.png")
         wait_for(trial_shot.exists, 5, f"{trial_shot}")
         wait_for(lambda: got.status is not None and got.status.detail == "ended trial 1", 5, "the detail")
+        # The heartbeat can carry the detail before the next state tick: the state follows within a tick.
+        wait_for(lambda: not got.states[-1][1].running, 5, "a state of the ended trial")
         with got.lock:
             after = got.states[-1][1]
         assert not after.running and after.trial == 1
