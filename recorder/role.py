@@ -231,12 +231,15 @@ class LiveScene:
         self._pubs: dict[str, Any] = {}
 
     def __call__(self, topic: str, payload: bytes, log_ns: int) -> None:
-        pub = self._pubs.get(topic)
-        if pub is None:
-            pub = self._pubs[topic] = self.bus.session.declare_publisher(
-                self.bus.keys.scene(topic), congestion_control=zenoh.CongestionControl.DROP
-            )
-        pub.put(payload, attachment=LIVE_LOG_TIME.pack(log_ns))
+        try:
+            pub = self._pubs.get(topic)
+            if pub is None:
+                pub = self._pubs[topic] = self.bus.session.declare_publisher(
+                    self.bus.keys.scene(topic), congestion_control=zenoh.CongestionControl.DROP
+                )
+            pub.put(payload, attachment=LIVE_LOG_TIME.pack(log_ns))
+        except zenoh.ZError as err:  # the recording goes on without its live copy
+            self.bus.fault("live_scene_failed", f"recorder: could not publish {topic} live: {err}")
 
 
 def main(ctx: RoleContext) -> int:
