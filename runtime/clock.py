@@ -8,26 +8,51 @@ host's clock offset from the launcher's host (0 on that host); :mod:`runtime.clo
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+
+#: The largest correction back (host ns) that :meth:`SessionClock.set_offset` absorbs by holding the
+#: clock until it has caught up; a larger one (the first sync of a host whose clock is far off) is a
+#: step back.
+MAX_HOLD_NS = 100_000_000
+_NEVER = -(2**63)
 
 
 @dataclass
 class SessionClock:
     """Maps a host clock (``time.time_ns`` by default) to session nanoseconds.
 
-    ``offset_ns`` is added to the source to read the launcher host's clock: the bus measures and
-    sets it (one int assignment, so other threads see the old or the new value, never a mix).
+    ``offset_ns`` is added to the source to read the launcher host's clock: the bus measures it
+    every few seconds and applies it with :meth:`set_offset`. :meth:`now_ns` never goes back, in
+    any thread: a re-measured offset a little smaller than the last (the measurement's jitter on
+    a loaded machine, a few ms) holds the clock until it has caught up, so what is stamped later
+    never reads earlier (a recording's log times stay in the order the samples came).
     """
 
     epoch_ns: int
     time_scale: float = 1.0
     source_ns: Callable[[], int] = field(default=time.time_ns)
     offset_ns: int = 0
+    _floor_ns: int = field(default=_NEVER, init=False, repr=False, compare=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False, compare=False)
 
     def now_ns(self) -> int:
-        return int((self.source_ns() + self.offset_ns - self.epoch_ns) * self.time_scale)
+        t = int((self.source_ns() + self.offset_ns - self.epoch_ns) * self.time_scale)
+        with self._lock:
+            if t < self._floor_ns:
+                return self._floor_ns
+            self._floor_ns = t
+        return t
+
+    def set_offset(self, offset_ns: int) -> None:
+        """Apply a measured offset: a correction back by up to :data:`MAX_HOLD_NS` holds the clock
+        (above), a larger one steps it back."""
+        with self._lock:
+            if self.offset_ns - offset_ns > MAX_HOLD_NS:
+                self._floor_ns = _NEVER
+            self.offset_ns = offset_ns
 
     def to_host_ns(self, session_ns: int) -> int:
         """The local source's reading at session time ``session_ns``."""

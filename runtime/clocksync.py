@@ -115,7 +115,7 @@ class ClockSync:
             self.failures += 1
             return False
         previous = self._clock.offset_ns
-        self._clock.offset_ns = sample.offset_ns
+        self._clock.set_offset(sample.offset_ns)
         self.synced = True
         self._on_sample(sample, previous)
         return True

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import threading
+import time
+from itertools import pairwise
+
 import msgspec
 import pytest
 
 from runtime import keys
-from runtime.clock import SessionClock
+from runtime.clock import MAX_HOLD_NS, SessionClock
 from runtime.clockcorrect import ClockCorrection
 from runtime.clocksync import ClockSample, best_sample
 from runtime.config import ROLE_NAMES
@@ -102,3 +106,35 @@ def test_a_regular_stream_is_split_at_its_step_however_late_its_samples_arrive(s
     fixed = ClockCorrection.from_records(records, scale).apply(records)
     got = sorted(r.message.t_ns for r in fixed if r.key == POSE)
     assert got == true_t
+
+
+def test_the_clock_never_goes_back_after_a_small_correction() -> None:
+    host = [10_000_000_000]
+    c = SessionClock(epoch_ns=0, time_scale=10.0, source_ns=lambda: host[0])
+    before = c.now_ns()
+    c.set_offset(-2_000_000)  # a re-sync 2 ms back (its jitter on a loaded machine)
+    assert c.now_ns() == before  # held ...
+    host[0] += 1_000_000
+    assert c.now_ns() == before
+    host[0] += 2_000_000
+    assert c.now_ns() == before + 10 * 1_000_000  # ... until the corrected clock has caught up
+    c.set_offset(-2_000_000 - MAX_HOLD_NS - 1)  # far off (a first sync): a step back
+    assert c.now_ns() < before
+
+
+def test_the_clock_never_goes_back_across_threads() -> None:
+    c = SessionClock(epoch_ns=time.time_ns())
+    seen: list[list[int]] = [[] for _ in range(4)]
+
+    def read(out: list[int]) -> None:
+        for i in range(20_000):
+            out.append(c.now_ns())
+            if i % 5_000 == 0:
+                c.set_offset(c.offset_ns - 1_000_000)  # small corrections back, as re-syncs make
+
+    threads = [threading.Thread(target=read, args=(out,)) for out in seen]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(all(a <= b for a, b in pairwise(out)) for out in seen)
