@@ -217,11 +217,6 @@ class Subscriptions(ServerListener):
         self.pinned.add(key)
         self._sync()
 
-    @property
-    def keys(self) -> set[str]:
-        """The keys taken in now."""
-        return set(self._subs)
-
     def _sync(self) -> None:
         """Declare the subscriptions wanted and not yet declared, undeclare the others."""
         with self._lock:
