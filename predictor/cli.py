@@ -20,6 +20,7 @@ from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
 from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
+from predictor.models import fit as fit_estimator
 from predictor.persist import library_versions, load_models, save_models
 from predictor.plots import paper_points, plot_accuracy, plot_profiles, plot_reliability
 from predictor.progress import stage
@@ -84,7 +85,8 @@ def train_main(
                 fit = rows.trainable(np.arange(len(rows.y)))
                 fitted[action] = {}
                 for m in models:
-                    fitted[action][m] = make_model(m, action, params, seed).fit(rows.X(0, fit), rows.y[fit])
+                    model = make_model(m, action, params, seed)
+                    fitted[action][m] = fit_estimator(model, rows.X(0, fit), rows.y[fit], rows.episode[fit])
                     bar.advance()
         manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
     except (PredictorError, RecordingError, ValueError) as err:

@@ -83,11 +83,24 @@ def best_partner(partners_vap: FloatArray) -> FloatArray:
 
 
 class PickProfile(_WindowTransformer):
-    """Pick rows to ``[VAP piece, VAP best matching open cell]`` (2 W features)."""
+    """Pick rows to ``[VAP piece, VAP best matching open cell]`` (2 W features, the paper's);
+    ``context``: and the number of open matching cells after them (2 W + 1, for the joint model)."""
+
+    def __init__(
+        self,
+        sigma_mm: float = 60.0,
+        window_s: float = 4.0,
+        rate_hz: float = 75.0,
+        gap_fill: str = "hold",
+        context: bool = False,
+    ) -> None:
+        super().__init__(sigma_mm, window_s, rate_hz, gap_fill)
+        self.context = context
 
     def transform(self, X: Any) -> FloatArray:
-        own, partners, _ = split_pick(np.asarray(X, dtype=np.float32), self.window)
-        return np.hstack([self.profile(own), best_partner(self.profile(partners))])
+        own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float32), self.window)
+        out = [self.profile(own), best_partner(self.profile(partners))]
+        return np.hstack([*out, n_partners[:, None]] if self.context else out)
 
 
 class PlaceProfile(_WindowTransformer):

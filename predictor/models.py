@@ -10,6 +10,9 @@ baselines are estimators too, so the evaluation treats all of them alike.
 - ``boost``: ours. Histogram gradient boosting on summary features of the same profiles
   (:mod:`predictor.summary`): recency-weighted and recent attention, newest sample, time on and
   since the object, and the same for the best matching cell before a pick.
+- ``joint``: ours. A conditional logit that scores an episode's candidates together
+  (:mod:`predictor.joint`): candidate-relative attention features (share, lead, margin, rank),
+  visits, the best matching cell's attention, the task's context; a softmax over the episode.
 - ``nearest``: the candidate nearest to the gaze at the newest valid sample of the window.
 - ``dwell``: the candidate with the most accumulated attention (sum of its VAP) in the window.
 - ``nearest_valid``, ``dwell_valid``: the same, with the context the SVM gets: only candidates that
@@ -35,10 +38,11 @@ from threadpoolctl import threadpool_limits
 from predictor.dataset import Action
 from predictor.errors import EvaluationError
 from predictor.features import PICK_EXTRA, PLACE_EXTRA, PickProfile, PlaceProfile, split_pick, split_place
+from predictor.joint import JointLogit
 from predictor.series import FloatArray, fill_hold, vap
 from predictor.summary import ProfileSummary
 
-LEARNED = ("svm", "boost")
+LEARNED = ("svm", "boost", "joint")
 BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
 MODELS = (*LEARNED, *BASELINES)
 
@@ -163,6 +167,10 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
             random_state=random_state,
         )
         return Pipeline([("features", features), ("summary", summary), ("boost", gb)])
+    if name == "joint":
+        features = PickProfile(**kw, context=True) if action == "pick" else PlaceProfile(**kw)
+        joint = JointLogit(action=action, window_s=params.window_s, rate_hz=params.rate_hz)
+        return Pipeline([("features", features), ("joint", joint)])
     base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
     if name in ("nearest", "nearest_valid"):
         return NearestGaze(action=action, valid_only=name == "nearest_valid", **base)
@@ -219,11 +227,26 @@ def fit_model(
         model.set_params(
             svm__cv=[calibration_split(y, groups, random_state)], svm__ensemble=True, svm__estimator=svc
         )
+    return fit(model, X, y, groups)
+
+
+def is_joint(model: Any) -> bool:
+    """Whether ``model`` scores an episode's candidates together (it needs each row's episode)."""
+    return isinstance(model, Pipeline) and isinstance(model[-1], JointLogit)
+
+
+def fit(model: Any, X: FloatArray, y: NDArray[np.int64], groups: NDArray[np.int64] | None = None) -> Any:
+    """``model.fit(X, y)``; a joint model also gets each row's episode (``groups``, None: one episode)."""
+    if is_joint(model):
+        return model.fit(X, y, **{f"{model.steps[-1][0]}__groups": groups})
     return model.fit(X, y)
 
 
-def scores(model: Any, X: FloatArray) -> FloatArray:
-    """Higher is more likely chosen: P(chosen) for learned models, the baseline's score otherwise."""
+def scores(model: Any, X: FloatArray, groups: NDArray[np.int64] | None = None) -> FloatArray:
+    """Higher is more likely chosen: P(chosen) for learned models, the baseline's score otherwise.
+    ``groups``: each row's episode, for a joint model (None: the rows are one episode)."""
+    if is_joint(model):
+        return np.asarray(model.predict_proba(X, groups=groups))[:, 1]
     if hasattr(model, "predict_proba") and not isinstance(model, _Baseline):
         return np.asarray(model.predict_proba(X))[:, 1]
     return np.asarray(model.decision_function(X), dtype=np.float64)

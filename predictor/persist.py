@@ -37,6 +37,7 @@ MAX_MANIFEST_BYTES = 1 << 20
 TRUSTED_TYPES = (
     "predictor.features.PickProfile",
     "predictor.features.PlaceProfile",
+    "predictor.joint.JointLogit",
     "predictor.summary.ProfileSummary",
     "sklearn.calibration._CalibratedClassifier",
     "sklearn.calibration._SigmoidCalibration",

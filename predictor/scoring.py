@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.pipeline import Pipeline
 
-from predictor.fast import FastCalibratedSVC, FastPipeline
-from predictor.models import scores
+from predictor.fast import FastCalibratedSVC
+from predictor.models import is_joint, scores
 from predictor.rows import RowSet
 from predictor.series import FloatArray
 from predictor.sweep import BaselineSweep, ProfileSweep
@@ -81,11 +81,6 @@ def _chosen(y: NDArray[np.int64]) -> int:
     return int(hit[0]) if len(hit) else -1
 
 
-def row_scores(model: Any, X: FloatArray, fast: FastPipeline | None = None) -> FloatArray:
-    """Scores of rows ``X``; the fast path for the SVM when given."""
-    return fast.proba(X) if fast is not None else scores(model, X)
-
-
 def _features_key(model: Any) -> tuple[str, tuple[tuple[str, Any], ...]] | None:
     if not isinstance(model, Pipeline):
         return None
@@ -113,6 +108,12 @@ class SweepScorer:
             baseline = BaselineSweep.of(rows, test_rows, model) if key is None else None
             if baseline is not None:
                 self.baselines[name] = baseline
+
+    def groups(self, shifts: Sequence[int]) -> NDArray[np.int64]:
+        """Each scored row's episode, distinct per shift (a joint model's candidates compete within one)."""
+        episode = self.rows.episode[self.test_rows]
+        span = int(episode.max(initial=0)) + 1
+        return np.concatenate([episode + k * span for k in range(len(shifts))])
 
     def _raw(self, shifts: Sequence[int]) -> FloatArray:
         return np.vstack([self.rows.X(s, self.test_rows) for s in shifts])
@@ -142,13 +143,15 @@ class SweepScorer:
                 continue
             if key is None:
                 raw = self._raw(shifts) if raw is None else raw
-                out[name] = row_scores(model, raw)
+                out[name] = scores(model, raw, self.groups(shifts))
                 continue
             if key not in cache:
                 cache[key] = self._features(key, model, shifts)
             feats = cache[key]
             if name in self.fast:
                 out[name] = self._svm(self.fast[name], feats, len(shifts), svm_rows)
+            elif is_joint(model):
+                out[name] = np.asarray(model[1:].predict_proba(feats, groups=self.groups(shifts)))[:, 1]
             else:
                 out[name] = np.asarray(model[1:].predict_proba(feats))[:, 1]
         return out

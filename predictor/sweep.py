@@ -42,6 +42,8 @@ class ProfileSweep:
     first_valid: NDArray[np.int32] | None
     extra: NDArray[np.float32]
     window: int
+    #: A pick profile's ``context`` (:class:`~predictor.features.PickProfile`): append the extra columns.
+    context: bool = False
 
     @classmethod
     def of(cls, rows: RowSet, test_rows: NDArray[np.int64], features: Any) -> ProfileSweep | None:
@@ -53,7 +55,9 @@ class ProfileSweep:
         seg = rows.segments[test_rows]
         profile = vap(GAP_FILLERS[features.gap_fill](seg), np.float32(features.sigma_mm))
         first_valid = _first_valid(seg) if features.gap_fill == "hold" else None
-        return cls(rows.action, profile, first_valid, rows.extra[test_rows].astype(np.float32), rows.window)
+        extra = rows.extra[test_rows].astype(np.float32)
+        context = bool(getattr(features, "context", False))
+        return cls(rows.action, profile, first_valid, extra, rows.window, context)
 
     def at(self, shift: int) -> FloatArray:
         """The features step's output for the windows ending ``shift`` samples before the action."""
@@ -63,7 +67,8 @@ class ProfileSweep:
             lead = np.arange(start, start + self.window) < self.first_valid[:, :, start, None]
             p = np.where(lead, np.float32(0.0), p)
         if self.action == "pick":
-            return np.hstack([p[:, 0], best_partner(p[:, 1:])])
+            out = [p[:, 0], best_partner(p[:, 1:])]
+            return np.hstack([*out, self.extra] if self.context else out)
         return np.hstack([p[:, 0], self.extra])
 
 

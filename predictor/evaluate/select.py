@@ -108,7 +108,7 @@ def _inner_accuracy(
             model = fit_model(
                 name, action, params, rows.X(0, fit_rows), rows.y[fit_rows], rows.episode[fit_rows], seed
             )
-            s = scores(model, rows.X(0, val_rows))
+            s = scores(model, rows.X(0, val_rows), rows.episode[val_rows])
         correct = EpisodeGrid.of(rows.episode[val_rows], rows.y[val_rows], seed).correct(s)
         hits += int(correct.sum())
         total += len(correct)

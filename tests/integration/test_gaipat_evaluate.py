@@ -15,6 +15,7 @@ import pytest
 from devices.gaipat import import_gaipat_main
 from predictor.cli import evaluate_main
 from predictor.gaipat_rules import GAIPAT_SIGMA_MM
+from predictor.models import MODELS
 from tests.support.testdata import GAIPAT_DIR, requires_gaipat
 
 DATA = GAIPAT_DIR
@@ -45,7 +46,7 @@ def test_report_shape(report: dict) -> None:
     for action in ("pick", "place"):
         block = report["protocols"]["participant"][action]
         assert len(block["t_prior_s"]) == n_shifts
-        assert set(block["accuracy"]) == {"svm", "boost", "nearest", "dwell", "nearest_valid", "dwell_valid"}
+        assert set(block["accuracy"]) == set(MODELS)
         assert all(len(acc) == n_shifts for acc in block["accuracy"].values())
         assert block["n_episodes"] > 200
 

@@ -20,7 +20,7 @@ from predictor.models import FeatureParams
 from predictor.protocols import splits
 from predictor.workers import worker_count
 
-MODELS = {"svm", "nearest", "dwell", "nearest_valid", "dwell_valid", "boost"}
+MODELS = {"svm", "nearest", "dwell", "nearest_valid", "dwell_valid", "boost", "joint"}
 
 
 def _check_block(block: dict, n_shifts: int) -> None:  # type: ignore[type-arg]
@@ -54,7 +54,7 @@ def test_report_shape_and_plots(study: Path, tmp_path: Path) -> None:
     }
     for by_action in report["protocols"].values():
         for block in by_action.values():
-            assert set(block["calibration"]) == {"svm", "boost"}
+            assert set(block["calibration"]) == {"svm", "boost", "joint"}
             for cal in block["calibration"].values():
                 assert 0 <= cal["brier"] <= 2 and 0 <= cal["ece"] <= 1
                 assert sum(b["n"] for b in cal["reliability"]) == cal["n_episodes"] == block["n_episodes"]

@@ -33,7 +33,7 @@ def _copy(src: Path, dst: Path) -> Path:
 
 def test_round_trip(model_dir: Path) -> None:
     models, params, manifest = load_models(model_dir)
-    assert set(models) == {"pick", "place"} and set(models["place"]) == {"svm", "boost"}
+    assert set(models) == {"pick", "place"} and set(models["place"]) == {"svm", "boost", "joint"}
     assert params.sigma_mm == 60.0 and params.window == 300
     assert manifest["training"]["place_episodes"] > 0 and "scikit-learn" in manifest["versions"]
     rows = np.zeros((2, 302))

@@ -27,7 +27,7 @@ def test_train_reports_its_fits(study: Path, tmp_path: Path, caplog: pytest.LogC
     caplog.set_level(logging.INFO, logger="predictor")
     assert cli_main(["train", str(study), "--out", str(tmp_path / "m")]) == 0
     lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("train: ")]
-    assert "train: fitting (4)" in lines and any(line.startswith("train: fitting done") for line in lines)
+    assert "train: fitting (6)" in lines and any(line.startswith("train: fitting done") for line in lines)
 
 
 def test_a_stage_outside_a_command_is_silent_and_a_bar_counts(caplog: pytest.LogCaptureFixture) -> None:
