@@ -11,7 +11,9 @@ the candidates of one episode compete inside the model:
   the cell matches the held piece and whether it is complete.
 - Each attention feature is then read relative to the episode's other candidates
   (:func:`relative_features`): its share of the episode's total, whether it leads, its margin over
-  the best other candidate, and its rank. A group-constant shift cancels in the softmax, so these
+  the best other candidate, and its rank; once among all candidates and once among those that can
+  be chosen (a stock piece with an open matching cell, an open cell of the held piece's type; zero
+  for the others). A group-constant shift cancels in the softmax, so these
   carry what "x alone" cannot: attention is only high or low compared with the alternatives.
 - The utility is linear in those features; P(candidate i chosen) is the softmax of the utilities
   over the episode (McFadden's conditional logit), fitted by L-BFGS on the episodes' log likelihood
@@ -26,6 +28,7 @@ one episode, which is what the live predictor scores at each gaze sample.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,6 +40,8 @@ from predictor.features import PICK_EXTRA, PLACE_EXTRA
 from predictor.series import FloatArray
 from predictor.summary import summarise
 
+#: Columns :func:`relative_features` makes of each attention feature.
+N_RELATIVE = 5
 #: Columns of :func:`base_features` per profile: the eight summaries, visits per second, longest visit (s).
 N_PROFILE = 10
 
@@ -55,7 +60,8 @@ def visits(p: FloatArray, rate_hz: float) -> FloatArray:
 
 def base_features(X: FloatArray, action: str, window: int, rate_hz: float) -> tuple[FloatArray, FloatArray]:
     """(attention features (n, A), context features (n, C)) of the profile rows ``X``: a pick row is
-    ``[VAP piece, VAP best cell, n_partners]``, a place row ``[VAP cell, matches, complete]``."""
+    ``[VAP piece, VAP best cell, n_partners]``, a place row ``[VAP cell, matches, complete]``. The
+    last context column is whether the candidate can be chosen (:func:`predictor.models.valid_candidates`)."""
     X = np.asarray(X, dtype=np.float32)
     own = X[:, :window]
     parts = [summarise(own, rate_hz), visits(own, rate_hz)]
@@ -63,7 +69,7 @@ def base_features(X: FloatArray, action: str, window: int, rate_hz: float) -> tu
         cell = X[:, window : 2 * window]
         parts += [summarise(cell, rate_hz), visits(cell, rate_hz)]
         n_partners = X[:, -PICK_EXTRA].astype(np.float64)
-        context = np.column_stack([n_partners > 0, np.log1p(n_partners)])
+        context = np.column_stack([np.log1p(n_partners), n_partners > 0])
     else:
         matches, complete = X[:, -PLACE_EXTRA].astype(np.float64), X[:, -1].astype(np.float64)
         context = np.column_stack([matches, complete, (matches > 0) & (complete == 0)])
@@ -135,26 +141,39 @@ class JointLogit(ClassifierMixin, BaseEstimator):
     """The conditional logit over an episode's candidates (module docstring). Input: the profile
     rows of :class:`~predictor.features.PickProfile` (``context=True``) or
     :class:`~predictor.features.PlaceProfile`. ``alpha``: the L2 penalty per episode on the
-    standardised weights."""
+    standardised weights; None: chosen from :data:`ALPHAS` inside ``fit`` (``alpha_``)."""
 
     def __init__(
         self,
         action: str = "place",
         window_s: float = 4.0,
         rate_hz: float = 75.0,
-        alpha: float = 1e-3,
+        alpha: float | None = None,
         max_iter: int = 300,
+        valid_only: bool = True,
     ) -> None:
         self.action = action
         self.window_s = window_s
         self.rate_hz = rate_hz
         self.alpha = alpha
         self.max_iter = max_iter
+        self.valid_only = valid_only
 
-    def _design(self, X: Any, groups: Groups) -> FloatArray:
+    def _design(self, X: Any, groups: Groups) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """(features, competing rows): with ``valid_only`` only the candidates that can be chosen
+        compete, in an episode that has any (as the ``*_valid`` baselines); every row otherwise."""
         window = round(self.window_s * self.rate_hz)
         attention, context = base_features(np.asarray(X), self.action, window, self.rate_hz)
-        return np.hstack([relative_features(attention, groups), context])
+        valid = context[:, -1] > 0
+        among_valid = np.zeros((len(attention), attention.shape[1] * N_RELATIVE))
+        if valid.any():
+            subset = Groups(groups.inverse[valid], int(valid.sum()))
+            among_valid[valid] = relative_features(attention[valid], subset)
+        Z = np.hstack([relative_features(attention, groups), among_valid, context])
+        if not self.valid_only:
+            return Z, np.ones(len(Z), dtype=bool)
+        any_valid = np.bincount(groups.inverse, weights=valid.astype(np.float64), minlength=groups.n_groups)
+        return Z, np.asarray(valid | (any_valid == 0)[groups.inverse])
 
     def fit(self, X: Any, y: Any, groups: Any = None) -> JointLogit:
         if self.action not in ("pick", "place"):
@@ -164,55 +183,131 @@ class JointLogit(ClassifierMixin, BaseEstimator):
         self.classes_ = np.unique(y)
         self.n_features_in_ = X.shape[1]
         g = Groups(groups, len(y))
-        Z = self._design(X, g)
+        Z, competing = self._design(X, g)
         self.mean_ = Z.mean(axis=0)
         scale = Z.std(axis=0)
         self.scale_ = np.where(scale > 1e-12, scale, 1.0)
-        Z = (Z - self.mean_) / self.scale_
-        chosen = np.bincount(g.inverse, weights=(y == 1).astype(np.float64), minlength=g.n_groups)
-        keep = (chosen > 0)[g.inverse]  # an episode without a chosen row says nothing here
-        sub = Groups(g.inverse[keep], int(keep.sum()))
-        Zk, yk = Z[keep], (y[keep] == 1).astype(np.float64)
-        n_eps = max(sub.n_groups, 1)
-        weight = yk / np.bincount(sub.inverse, weights=yk, minlength=sub.n_groups)[sub.inverse].clip(1.0)
-
-        def loss(w: FloatArray) -> tuple[float, FloatArray]:
-            u = Zk @ w
-            p = sub.softmax(u)
-            nll = -(weight * np.log(np.clip(p, 1e-300, None))).sum() / n_eps
-            grad = Zk.T @ ((p * _episode_weight(weight, sub) - weight) / n_eps)
-            return float(nll + 0.5 * self.alpha * w @ w), np.asarray(grad + self.alpha * w)
-
-        w0 = np.zeros(Z.shape[1])
-        if len(yk) and yk.any():
-            res = minimize(loss, w0, jac=True, method="L-BFGS-B", options={"maxiter": self.max_iter})
-            w0 = res.x
-            self.n_iter_ = int(res.nit)
+        problem = _Problem.of((Z - self.mean_) / self.scale_, y == 1, competing, g.inverse)
+        if self.alpha is not None:
+            self.alpha_ = float(self.alpha)
         else:
-            self.n_iter_ = 0
-        self.coef_ = np.asarray(w0)
+            self.alpha_, self.inner_nll_ = problem.select(ALPHAS, self.max_iter)
+        self.coef_, self.n_iter_ = problem.solve(self.alpha_, self.max_iter)
         return self
 
     def utility(self, X: Any, groups: Any = None) -> FloatArray:
+        """Each row's utility; -inf for a row that does not compete."""
         X = np.asarray(X)
-        g = Groups(groups, len(X))
-        return np.asarray(((self._design(X, g) - self.mean_) / self.scale_) @ self.coef_)
+        Z, competing = self._design(X, Groups(groups, len(X)))
+        return np.where(competing, ((Z - self.mean_) / self.scale_) @ self.coef_, -np.inf)
 
     def predict_proba(self, X: Any, groups: Any = None) -> FloatArray:
         """(n, 2): [1 - P, P], P the candidate's softmax probability over its episode."""
         X = np.asarray(X)
-        g = Groups(groups, len(X))
-        p = g.softmax(((self._design(X, g) - self.mean_) / self.scale_) @ self.coef_)
+        p = Groups(groups, len(X)).softmax(self.utility(X, groups))
         return np.column_stack([1.0 - p, p])
 
     def predict(self, X: Any, groups: Any = None) -> NDArray[np.int64]:
-        """1 for each episode's most probable candidate (ties: the first), 0 elsewhere."""
+        """1 for each episode's most probable candidates, 0 elsewhere."""
         X = np.asarray(X)
         g = Groups(groups, len(X))
-        p = self.predict_proba(X, groups)[:, 1]
+        p = g.softmax(self.utility(X, groups))
         best = np.full(g.n_groups, -np.inf)
         np.maximum.at(best, g.inverse, p)
         return (p >= best[g.inverse]).astype(np.int64)
+
+
+#: The L2 penalties ``alpha=None`` chooses from, by an inner cross-validation over the training
+#: episodes (:data:`INNER_FOLDS` folds; held-out accuracy, then log likelihood): nested, never on
+#: scored episodes.
+ALPHAS = (1e-3, 1e-2, 1e-1, 1.0)
+INNER_FOLDS = 3
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The training episodes as a likelihood: standardised rows ``Z`` of the episodes that have a
+    choice, each row's episode ``episode`` (0..E-1) and ``weight`` (1 on the chosen row)."""
+
+    Z: FloatArray
+    weight: FloatArray
+    episode: NDArray[np.int64]
+
+    @classmethod
+    def of(
+        cls,
+        Z: FloatArray,
+        chosen: NDArray[np.bool_],
+        competing: NDArray[np.bool_],
+        episode: NDArray[np.int64],
+    ) -> _Problem:
+        """An episode whose choice is not among its competing rows is learned over all its rows;
+        one without a chosen row says nothing here."""
+        c = chosen.astype(np.float64)
+        n = int(episode.max(initial=-1)) + 1
+        chosen_competes = np.bincount(episode, weights=c * competing, minlength=n) > 0
+        has_choice = np.bincount(episode, weights=c, minlength=n) > 0
+        keep = has_choice[episode] & (competing | ~chosen_competes[episode])
+        return cls(Z[keep], c[keep], Groups(episode[keep], int(keep.sum())).inverse)
+
+    def subset(self, episodes: NDArray[np.bool_]) -> _Problem:
+        rows = episodes[self.episode]
+        return _Problem(self.Z[rows], self.weight[rows], Groups(self.episode[rows], int(rows.sum())).inverse)
+
+    def nll(self, w: FloatArray) -> float:
+        """Mean negative log likelihood per episode."""
+        g = Groups(self.episode, len(self.episode))
+        p = g.softmax(self.Z @ w)
+        return float(-(self.weight * np.log(np.clip(p, 1e-300, None))).sum() / max(g.n_groups, 1))
+
+    def solve(self, alpha: float, max_iter: int) -> tuple[FloatArray, int]:
+        """The weights minimising the episodes' mean NLL + alpha/2 |w|², and L-BFGS's iterations."""
+        g = Groups(self.episode, len(self.episode))
+        n_eps = max(g.n_groups, 1)
+        weight = self.weight / np.bincount(g.inverse, weights=self.weight)[g.inverse].clip(1.0)
+        total = _episode_weight(weight, g)
+        Z = self.Z
+
+        def loss(w: FloatArray) -> tuple[float, FloatArray]:
+            p = g.softmax(Z @ w)
+            nll = -(weight * np.log(np.clip(p, 1e-300, None))).sum() / n_eps
+            grad = Z.T @ ((p * total - weight) / n_eps)
+            return float(nll + 0.5 * alpha * w @ w), np.asarray(grad + alpha * w)
+
+        w = np.zeros(Z.shape[1])
+        if not weight.any():
+            return w, 0
+        res = minimize(loss, w, jac=True, method="L-BFGS-B", options={"maxiter": max_iter})
+        return np.asarray(res.x), int(res.nit)
+
+    def accuracy(self, w: FloatArray) -> float:
+        """Share of episodes whose chosen row has the highest utility (ties count as misses)."""
+        g = Groups(self.episode, len(self.episode))
+        u = self.Z @ w
+        best = np.full(g.n_groups, -np.inf)
+        np.maximum.at(best, g.inverse, u)
+        top = np.bincount(g.inverse, weights=(u >= best[g.inverse]).astype(np.float64), minlength=g.n_groups)
+        hit = np.bincount(g.inverse, weights=self.weight * (u >= best[g.inverse]), minlength=g.n_groups)
+        return float(((hit > 0) & (top == 1)).mean()) if g.n_groups else 0.0
+
+    def select(self, alphas: tuple[float, ...], max_iter: int) -> tuple[float, dict[str, list[float]]]:
+        """The alpha of the best held-out accuracy over :data:`INNER_FOLDS` folds of episodes, then
+        the lowest held-out NLL, then the larger penalty; and each alpha's (accuracy, NLL)."""
+        n = int(self.episode.max(initial=-1)) + 1
+        fold = np.random.default_rng(0).permutation(n) % INNER_FOLDS
+        scores: dict[str, list[float]] = {}
+        for alpha in alphas:
+            acc, nll = [], []
+            for k in range(INNER_FOLDS):
+                if not (fold != k).any() or not (fold == k).any():
+                    continue
+                w, _ = self.subset(fold != k).solve(alpha, max_iter)
+                held_out = self.subset(fold == k)
+                acc.append(held_out.accuracy(w))
+                nll.append(held_out.nll(w))
+            scores[f"{alpha:g}"] = [float(np.mean(acc)) if acc else 0.0, float(np.mean(nll)) if nll else 0.0]
+        best = max(reversed(alphas), key=lambda a: (scores[f"{a:g}"][0], -scores[f"{a:g}"][1]))
+        return best, scores
 
 
 def _episode_weight(weight: FloatArray, groups: Groups) -> FloatArray:
