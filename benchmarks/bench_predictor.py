@@ -10,6 +10,7 @@ time, and prints from its recording:
 - the fraction of gaze samples that got a prediction, and the online/offline agreement.
 
     .venv/bin/python benchmarks/bench_predictor.py [--seconds 60] [--time-scale 1] [--model DIR]
+        [--scorer svm|boost|joint]
 """
 
 from __future__ import annotations
@@ -59,6 +60,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0, help="session seconds to run")
     parser.add_argument("--time-scale", type=float, default=1.0)
     parser.add_argument("--model", type=Path)
+    parser.add_argument(
+        "--scorer", choices=("svm", "boost", "joint"), default="svm", help="the model that scores live"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -71,6 +75,8 @@ def main() -> int:
             "--no-view",
             "--set",
             f"roles.predictor.model={model}",
+            "--set",
+            f"roles.predictor.scorer={args.scorer}",
             "--set",
             f"session.time_scale={args.time_scale}",
             "--set",
@@ -94,7 +100,7 @@ def main() -> int:
                 print(f"{what}: {percentiles(ms)}  (n={len(ms)})")
         latency = np.array([(log - m.t_ns) for m, log in intents]) / 1e6 / args.time_scale
         print(f"gaze source -> intent at the recorder, real ms: {percentiles(latency)}")
-        agreement = offline_agreement(path, model)
+        agreement = offline_agreement(path, model, args.scorer)
         print(
             f"online vs offline predictions: {agreement.agree}/{agreement.same_action} agree "
             f"({agreement.agree / max(agreement.same_action, 1):.2%}) of {agreement.samples}"

@@ -27,6 +27,8 @@ AUTO_SEED = 20190
 
 def cache_key(config: SessionConfig) -> str:
     shape = {"version": __version__, "screen": to_plain(config.screen), "game": to_plain(config.game)}
+    if config.roles.predictor is not None and config.roles.predictor.scorer != "svm":
+        shape["scorer"] = config.roles.predictor.scorer
     shape["game"].pop("show_prediction", None)
     shape["game"].pop("display", None)
     shape["game"].pop("screenshot", None)
@@ -73,5 +75,7 @@ def train_auto_model(config: SessionConfig, model_dir: Path) -> None:
         )
         if status != 0:
             raise RuntimeError(f"simulating the training study failed ({status})")
-        if train_main([Path(tmp) / "sim"], model_dir, models=("svm",)) != 0:
+        role = config.roles.predictor
+        scorer = "svm" if role is None else role.scorer
+        if train_main([Path(tmp) / "sim"], model_dir, models=(scorer,)) != 0:
             raise RuntimeError(f"training the auto model into {model_dir} failed")

@@ -81,7 +81,12 @@ class Groups:
     group), ``size`` (G,)."""
 
     def __init__(self, groups: Any, n: int) -> None:
-        g = np.zeros(n, dtype=np.int64) if groups is None else np.asarray(groups)
+        if groups is None:  # one episode: what the live predictor scores at each gaze sample
+            self.inverse = np.zeros(n, dtype=np.int64)
+            self.size = np.array([n], dtype=np.int64)
+            self.pos = np.arange(n, dtype=np.int64)
+            return
+        g = np.asarray(groups)
         if g.shape != (n,):
             raise ValueError(f"groups of shape {g.shape}, expected ({n},)")
         _, self.inverse = np.unique(g, return_inverse=True)
@@ -110,31 +115,47 @@ class Groups:
         return np.asarray(e / np.bincount(self.inverse, weights=e, minlength=self.n_groups)[self.inverse])
 
 
+#: Rows compared at once for the ranks (each against its episode's padded row of every feature).
+RANK_CHUNK_VALUES = 1 << 22
+
+
 def relative_features(a: FloatArray, groups: Groups) -> FloatArray:
     """Per attention column of ``a`` (n, A), relative to the row's episode: share of the episode's
     total (1 / size when the total is 0), leads (1 for each of tied leaders), margin over the best
     other candidate (0 alone), rank (0 lowest .. 1 highest, ties halved; 0.5 alone). Symmetric in
-    the other candidates, so independent of their order."""
-    inv, n_g = groups.inverse, groups.size[groups.inverse]
-    occupied = np.arange(int(groups.size.max(initial=1)))[None, :] < groups.size[:, None]
-    out = []
-    for c in range(a.shape[1]):
-        x = a[:, c]
-        total = np.bincount(inv, weights=x, minlength=groups.n_groups)[inv]
-        share = np.where(total > 0, x / np.where(total > 0, total, 1.0), 1.0 / n_g)
-        pad = groups.padded(x, -np.inf)
-        top2 = -np.sort(-pad, axis=1)[:, :2] if pad.shape[1] > 1 else np.c_[pad, np.full(len(pad), -np.inf)]
-        first, second = top2[inv, 0], top2[inv, 1]
-        leads = x >= first
-        n_top = np.bincount(inv, weights=leads.astype(np.float64), minlength=groups.n_groups)[inv]
-        best_other = np.where(leads & (n_top == 1), second, first)
-        margin = np.where(n_g > 1, x - np.where(np.isfinite(best_other), best_other, x), 0.0)
-        real = occupied[inv]
-        below = ((pad[inv] < x[:, None]) & real).sum(axis=1)
-        ties = ((pad[inv] == x[:, None]) & real).sum(axis=1) - 1
-        rank = np.where(n_g > 1, (below + 0.5 * ties) / np.maximum(n_g - 1, 1), 0.5)
-        out.append(np.column_stack([x, share, leads, margin, rank]))
-    return np.hstack(out)
+    the other candidates, so independent of their order. Output (n, 5 A), the five per column in
+    that order, every column at once (the live predictor calls this at each gaze sample)."""
+    a = np.asarray(a, dtype=np.float64)
+    n, n_cols = a.shape
+    inv = groups.inverse
+    width = int(groups.size.max(initial=1))
+    n_g = groups.size[inv][:, None]
+    occupied = np.arange(width)[None, :] < groups.size[:, None]
+    pad = np.full((groups.n_groups, width, n_cols), -np.inf)
+    pad[inv, groups.pos] = a
+    total = np.where(occupied[..., None], pad, 0.0).sum(axis=1)[inv]
+    share = np.where(total > 0, a / np.where(total > 0, total, 1.0), 1.0 / n_g)
+    if width > 1:
+        top = -np.partition(-pad, 1, axis=1)[:, :2]
+        first_g, second_g = top[:, 0], top[:, 1]
+    else:
+        first_g, second_g = pad[:, 0], np.full_like(pad[:, 0], -np.inf)
+    first, second = first_g[inv], second_g[inv]
+    leads = a >= first
+    n_top = (pad == first_g[:, None, :]).sum(axis=1)[inv]
+    best_other = np.where(leads & (n_top == 1), second, first)
+    margin = np.where(n_g > 1, a - np.where(np.isfinite(best_other), best_other, a), 0.0)
+    below = np.empty((n, n_cols))
+    ties = np.empty((n, n_cols))
+    step = max(1, RANK_CHUNK_VALUES // max(width * n_cols, 1))
+    for lo in range(0, n, step):
+        rows = slice(lo, lo + step)
+        others, real = pad[inv[rows]], occupied[inv[rows]][..., None]
+        x = a[rows, None, :]
+        below[rows] = ((others < x) & real).sum(axis=1)
+        ties[rows] = ((others == x) & real).sum(axis=1) - 1
+    rank = np.where(n_g > 1, (below + 0.5 * ties) / np.maximum(n_g - 1, 1), 0.5)
+    return np.stack([a, share, leads, margin, rank], axis=2).reshape(n, -1)
 
 
 class JointLogit(ClassifierMixin, BaseEstimator):
@@ -198,20 +219,24 @@ class JointLogit(ClassifierMixin, BaseEstimator):
     def utility(self, X: Any, groups: Any = None) -> FloatArray:
         """Each row's utility; -inf for a row that does not compete."""
         X = np.asarray(X)
-        Z, competing = self._design(X, Groups(groups, len(X)))
+        return self._utility(X, Groups(groups, len(X)))
+
+    def _utility(self, X: FloatArray, g: Groups) -> FloatArray:
+        Z, competing = self._design(X, g)
         return np.where(competing, ((Z - self.mean_) / self.scale_) @ self.coef_, -np.inf)
 
     def predict_proba(self, X: Any, groups: Any = None) -> FloatArray:
         """(n, 2): [1 - P, P], P the candidate's softmax probability over its episode."""
         X = np.asarray(X)
-        p = Groups(groups, len(X)).softmax(self.utility(X, groups))
+        g = Groups(groups, len(X))
+        p = g.softmax(self._utility(X, g))
         return np.column_stack([1.0 - p, p])
 
     def predict(self, X: Any, groups: Any = None) -> NDArray[np.int64]:
         """1 for each episode's most probable candidates, 0 elsewhere."""
         X = np.asarray(X)
         g = Groups(groups, len(X))
-        p = g.softmax(self.utility(X, groups))
+        p = g.softmax(self._utility(X, g))
         best = np.full(g.n_groups, -np.inf)
         np.maximum.at(best, g.inverse, p)
         return (p >= best[g.inverse]).astype(np.int64)

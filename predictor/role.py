@@ -45,7 +45,7 @@ def main(ctx: RoleContext) -> int:
         log.error("predictor: model 'auto' must be resolved by the launcher before the role starts")
         return 2
     try:
-        predictor = load_live_predictor(Path(cfg.model))
+        predictor = load_live_predictor(Path(cfg.model), cfg.scorer)
     except PredictorError as err:
         log.error("predictor: cannot load %s: %s", cfg.model, err)
         return 2
@@ -57,7 +57,7 @@ def main(ctx: RoleContext) -> int:
             "place": bus.publisher(keys.INTENT_PLACE),
         }
         inbox: Inbox[GameState | ScreenGaze] = bus.inbox(keys.GAME_STATE, keys.FUSION_GAZE)
-        bus.set_state("ready", f"model {cfg.model}")
+        bus.set_state("ready", f"model {cfg.model} ({cfg.scorer})")
         stale_ns = round(STALE_S * 1e9 * ctx.info.time_scale)
         for batch in inbox.batches(ctx.stop, timeout_s=0.1, limit=MAX_BATCH):
             newest_ns = max((m.t_ns for m in batch if isinstance(m, ScreenGaze)), default=0)

@@ -419,6 +419,12 @@ class PlainRole(Supervision):
 @dataclass(frozen=True)
 class PredictorRole(Supervision):
     model: str = field(default="auto", metadata=doc("model directory, or auto: train and cache one"))
+    scorer: Literal["svm", "boost", "joint"] = field(
+        default="svm",
+        metadata=doc(
+            "the trained model that scores live: svm (the paper's), boost or joint (docs/predictor.md)"
+        ),
+    )
     cache_dir: str = field(default=".cache/blockcopy", metadata=doc("where model: auto is cached"))
 
 

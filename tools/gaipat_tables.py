@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
-MODELS = ("svm", "boost", "nearest", "dwell", "nearest_valid", "dwell_valid")
+MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid")
 BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
 AT = (0, 37, 75)  # t_prior 0, 0.49 and 1 s: samples at 75 Hz
 SETUPS = (("head_mounted", "head-mounted"), ("remote", "remote"))
@@ -103,13 +103,14 @@ def results_tables(report: dict[str, Any], nested: bool = False) -> None:
             )
         return
     print("\nMargin over the best baseline (of four), t_prior 0..1 s (76 points), min / mean:\n")
-    print("| | pick boost | pick svm | place boost | place svm |\n| --- | --- | --- | --- | --- |")
+    print("| | pick joint | pick boost | pick svm | place joint | place boost | place svm |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for setup, label in ((None, "all"), *SETUPS):
         cells = []
         for action in ("pick", "place"):
             a = block(report, action)
             acc = a["accuracy"] if setup is None else a["per_setup"][setup]["accuracy"]
-            for m in ("boost", "svm"):
+            for m in ("joint", "boost", "svm"):
                 d = [100 * (acc[m][i] - max(acc[b][i] for b in BASELINES)) for i in range(76)]
                 cells.append(f"{min(d):+.1f} / {sum(d) / len(d):+.1f}")
         print(f"| {label} | " + " | ".join(cells) + " |")
