@@ -67,6 +67,13 @@ MAX_ROBOT_CORRECTIONS = 3
 #: the plan is given up and made anew from the game state: longer than any episode of the
 #: population (see docs/participant-model.md), so a normal episode never reaches it.
 STALL_NS = 20 * S
+#: ... or this many lookaheads, if longer (at 20x: 60 session s, 3 s of real time).
+STALL_LOOKAHEADS = 60
+#: A published rotation the game has not confirmed (its ``rotate`` event) holds the release while
+#: the game's picture is younger than this after the press (at least; 4 lookaheads when longer): on
+#: a loaded machine the picture lags the presses, and correcting the orientation it shows would
+#: turn the piece past the right one. After it, a press without an event was not taken.
+ROTATE_CONFIRM_NS = 2 * S
 
 
 @dataclass(order=True)
@@ -113,9 +120,17 @@ class SimulatedParticipant:
         screen_height_mm: float,
         eye_position_mm: Vec3 | None = None,
         lookahead_ns: int = DEFAULT_LOOKAHEAD_NS,
+        actuated_tip: bool = True,
     ) -> None:
         self.params = params
         self.lookahead_ns = lookahead_ns
+        # Without an actuated tip nothing but the machine moves the shown tip from the hand: a
+        # shown tip off target while the hand is on it is the devices' picture lagging, waited
+        # for (not corrected against, as against a robot's pull).
+        self.actuated_tip = actuated_tip
+        # A longer lookahead (a higher time scale) means a picture older in session time, so
+        # "no progress" is judged over longer too.
+        self.stall_ns = max(STALL_NS, STALL_LOOKAHEADS * lookahead_ns)
         # A longer lookahead (a live session at a high time scale) decides earlier, on an older
         # picture of the game: the patience for the tip to arrive grows with it.
         self.max_delays = max(_MAX_DELAYS, math.ceil(4 * lookahead_ns / _RETRY_DELAY_NS))
@@ -147,6 +162,10 @@ class SimulatedParticipant:
         self._stalled_trial: int | None = None
         self._done_until: dict[str, int] = {}  # cells believed complete, until the game shows it
         self._returning_type: int | None = None
+        self._unconfirmed_rotates: list[int] = []  # at_ns of rotations not yet seen as events
+        # (t_ns, orientation) of the held piece from its newest pick or rotate event
+        self._event_orientation: tuple[int, int] | None = None
+        self._rotate_confirm_ns = max(ROTATE_CONFIRM_NS, 4 * lookahead_ns)
         self._gaze_end: tuple[int, Vec2] = (0, self.gaze_rest_mm)
         self._tip_end: tuple[int, Vec3] = (0, self.tip_rest_mm)
 
@@ -162,6 +181,12 @@ class SimulatedParticipant:
             self._interrupted = True
         elif event.kind == "mismatch" and event.object_id is not None:
             self._done_until.pop(event.object_id, None)
+        if event.kind == "rotate" and self._unconfirmed_rotates:
+            self._unconfirmed_rotates.pop(0)
+        if event.kind in ("pick", "rotate") and event.orientation is not None:
+            self._event_orientation = (event.t_ns, event.orientation)
+        elif event.kind in ("place", "mismatch", "trial_start"):
+            self._event_orientation = None
 
     def update(self, state: GameState, t_ns: int) -> list[Output]:
         """Look at the game as it is at ``t_ns``; return the commands decided on since last time."""
@@ -200,6 +225,7 @@ class SimulatedParticipant:
     def _restart_from_published(self, t_ns: int) -> None:
         """Forget what is pending; continue from where the published segments leave eye and tip."""
         self._pending.clear()
+        self._unconfirmed_rotates.clear()
         self._plan = None
         self._pick_ns = None
         earliest = t_ns + self.lookahead_ns + MS
@@ -294,7 +320,7 @@ class SimulatedParticipant:
             # Nothing planned though the game goes on (a surprise mismatch, a lost piece): pick again.
             self._restart_from_published(t_ns)
             self._plan_pick(state, t_ns, t_ns + self.lookahead_ns)
-        if seen_ns - self._progress_ns > STALL_NS and self._trial is not None:
+        if seen_ns - self._progress_ns > self.stall_ns and self._trial is not None:
             if self._stalled_trial != self._trial:
                 log.warning(
                     "no progress for %.0f session s in trial %d (placed %d): replanning from the game",
@@ -375,6 +401,8 @@ class SimulatedParticipant:
             self.tip_track.add(message)
         else:
             self.counters[message.kind] += 1
+            if message.kind == "rotate":
+                self._unconfirmed_rotates.append(message.at_ns)
         return message
 
     def _after_publish(self, p: _Pending, state: GameState, t_ns: int) -> None:
@@ -438,7 +466,7 @@ class SimulatedParticipant:
             assert piece is not None
             plan.target = piece
             return "go"
-        if self._game_behind(state, p.start_ns):
+        if self._game_behind(state, p.start_ns) or self._devices_behind(state, plan.target.id):
             return "delay"
         if self._resist_robot(p, state, plan.target.id, t_ns):
             return "wait"
@@ -450,6 +478,23 @@ class SimulatedParticipant:
         self._plan_pick(state, t_ns, t_ns + self.lookahead_ns, retry=True)
         return "abort"
 
+    def _devices_behind(self, state: GameState, target_id: str) -> bool:
+        """Without an actuated tip: the hand was on the target at the time of the game's newest
+        tip sample, but that sample is not. The motion capture has not yet followed the hand (its
+        command came late on a loaded machine); waiting for it costs no patience."""
+        if self.actuated_tip or state.tip_x_mm is None or state.tip_y_mm is None or state.tip_t_ns is None:
+            return False
+        target = Scene.from_state(state).by_id.get(target_id)
+        if target is None:
+            return False
+        goal = (target.x_mm, target.y_mm)
+        hand_then = self.tip_track.at(state.tip_t_ns)
+        shown = (state.tip_x_mm, state.tip_y_mm)
+        behind = math.dist(hand_then[:2], goal) <= _AIM_OK_MM < math.dist(shown, goal)
+        if behind:
+            self.counters["devices_behind_delays"] += 1
+        return behind
+
     def _resist_robot(self, p: _Pending, state: GameState, target_id: str, t_ns: int) -> bool:
         """The hand is on the target but the tip the game shows is not: an actuated tip has pulled
         it away. Correct against the pull as a person does with visual feedback: after a reaction
@@ -457,7 +502,7 @@ class SimulatedParticipant:
         by the same Fitts' law as any reach; the trigger waits for it. True if a correction was
         made (the pending action then waits for it)."""
         target = Scene.from_state(state).by_id.get(target_id)
-        if target is None or state.tip_x_mm is None or state.tip_y_mm is None:
+        if target is None or state.tip_x_mm is None or state.tip_y_mm is None or not self.actuated_tip:
             return False
         if self._robot_corrections >= MAX_ROBOT_CORRECTIONS:
             return False
@@ -503,10 +548,18 @@ class SimulatedParticipant:
         held = state.held
         if plan is None or held is None:
             return "go" if held is not None else "wait"
-        if held.orientation != plan.expected_orientation and self._corrections < 3:
+        if self._unconfirmed_rotates:
+            if state.t_ns < self._unconfirmed_rotates[-1] + self._rotate_confirm_ns:
+                self.counters["rotate_confirm_delays"] += 1
+                return "delay"  # the game has not shown the turns yet: no patience lost
+            self._unconfirmed_rotates.clear()
+        # The game's events say how the piece is turned as soon as it turns; the picture may
+        # still show it before its last turns on a loaded machine.
+        orientation = held.orientation if self._event_orientation is None else self._event_orientation[1]
+        if orientation != plan.expected_orientation and self._corrections < 3:
             self._corrections += 1
             self.counters["rotate_corrections"] += 1
-            presses = (plan.expected_orientation - held.orientation) % 4
+            presses = (plan.expected_orientation - orientation) % 4
             first = t_ns + self.lookahead_ns + 100 * MS
             release = first + presses * 400 * MS + 200 * MS
             self._shift_from(self._pending.index(p), max(0, release - p.start_ns))
@@ -514,7 +567,8 @@ class SimulatedParticipant:
                 self._push(HandleCommand(t_ns=0, at_ns=first + k * 400 * MS, kind="rotate"))
             return "wait"
         off_target = self._tip_error_mm(state, plan.target.id, p.start_ns) > _AIM_OK_MM
-        if off_target and self._game_behind(state, p.start_ns):
+        behind = self._game_behind(state, p.start_ns) or self._devices_behind(state, plan.target.id)
+        if off_target and behind:
             return "delay"
         if off_target and self._resist_robot(p, state, plan.target.id, t_ns):
             return "wait"

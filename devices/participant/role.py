@@ -48,6 +48,7 @@ def main(ctx: RoleContext) -> int:
         screen_height_mm=ctx.config.screen.height_mm,
         eye_position_mm=cfg.eye_position_mm,
         lookahead_ns=lookahead_ns(ctx.config.session.time_scale),
+        actuated_tip=ctx.config.robot.assist is not None,
     )
     with ctx.open_bus() as bus:
         pubs: Publishers = {
