@@ -69,10 +69,10 @@ MAX_ROBOT_CORRECTIONS = 3
 STALL_NS = 20 * S
 #: ... or this many lookaheads, if longer (at 20x: 60 session s, 3 s of real time).
 STALL_LOOKAHEADS = 60
-#: A published rotation the game has not confirmed (its ``rotate`` event) holds the release while
-#: the game's picture is younger than this after the press (at least; 4 lookaheads when longer): on
-#: a loaded machine the picture lags the presses, and correcting the orientation it shows would
-#: turn the piece past the right one. After it, a press without an event was not taken.
+#: A published rotation the game has not confirmed (its ``rotate`` event) holds the release until
+#: the game has taken in tip samples this long after the press (at least; 4 lookaheads when
+#: longer): on a loaded machine the picture lags the presses, and correcting the orientation it
+#: shows would turn the piece past the right one. After it, a press without an event was not taken.
 ROTATE_CONFIRM_NS = 2 * S
 
 
@@ -549,7 +549,10 @@ class SimulatedParticipant:
         if plan is None or held is None:
             return "go" if held is not None else "wait"
         if self._unconfirmed_rotates:
-            if state.t_ns < self._unconfirmed_rotates[-1] + self._rotate_confirm_ns:
+            # The game takes a handle event in once its tip is as new: its newest tip sample, not
+            # the picture's time, is how far it has got.
+            got_to = state.tip_t_ns if state.tip_t_ns is not None else state.t_ns
+            if got_to < self._unconfirmed_rotates[-1] + self._rotate_confirm_ns:
                 self.counters["rotate_confirm_delays"] += 1
                 return "delay"  # the game has not shown the turns yet: no patience lost
             self._unconfirmed_rotates.clear()
