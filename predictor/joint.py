@@ -42,8 +42,6 @@ from predictor.summary import summarise
 
 #: Columns :func:`relative_features` makes of each attention feature.
 N_RELATIVE = 5
-#: Columns of :func:`base_features` per profile: the eight summaries, visits per second, longest visit (s).
-N_PROFILE = 10
 
 
 def visits(p: FloatArray, rate_hz: float) -> FloatArray:
@@ -100,12 +98,6 @@ class Groups:
     @property
     def n_groups(self) -> int:
         return len(self.size)
-
-    def padded(self, x: FloatArray, fill: float) -> FloatArray:
-        """(G, max size) matrix of ``x`` by group and position, ``fill`` where a group has no row."""
-        out = np.full((self.n_groups, int(self.size.max(initial=1))), fill, dtype=np.float64)
-        out[self.inverse, self.pos] = x
-        return out
 
     def softmax(self, u: FloatArray) -> FloatArray:
         """Each row's softmax over its group."""
