@@ -27,6 +27,7 @@ from devices.participant.tracks import GAZE_REST_MM, TIP_REST_MM, GazeTrack, Tip
 from runtime.messages import (
     AssistResponse,
     GameEvent,
+    GameObject,
     GameState,
     GazeSegment,
     HandleCommand,
@@ -478,22 +479,27 @@ class SimulatedParticipant:
         self._plan_pick(state, t_ns, t_ns + self.lookahead_ns, retry=True)
         return "abort"
 
-    def _devices_behind(self, state: GameState, target_id: str) -> bool:
-        """Without an actuated tip: the hand was on the target at the time of the game's newest
-        tip sample, but that sample is not. The motion capture has not yet followed the hand (its
-        command came late on a loaded machine); waiting for it costs no patience."""
-        if self.actuated_tip or state.tip_x_mm is None or state.tip_y_mm is None or state.tip_t_ns is None:
-            return False
+    def _shown_off_hand(self, state: GameState, target_id: str) -> tuple[Vec2, GameObject] | None:
+        """(shown tip, target object) when the hand was on the target at the time of the game's newest tip
+        sample but that sample is not; None otherwise. Without an actuated tip that is the motion
+        capture lagging the hand; with one, the robot's pull."""
         target = Scene.from_state(state).by_id.get(target_id)
-        if target is None:
-            return False
-        goal = (target.x_mm, target.y_mm)
-        hand_then = self.tip_track.at(state.tip_t_ns)
+        if target is None or state.tip_x_mm is None or state.tip_y_mm is None:
+            return None
+        hand_then = self.tip_track.at(state.tip_t_ns if state.tip_t_ns is not None else state.t_ns)
         shown = (state.tip_x_mm, state.tip_y_mm)
-        behind = math.dist(hand_then[:2], goal) <= _AIM_OK_MM < math.dist(shown, goal)
-        if behind:
-            self.counters["devices_behind_delays"] += 1
-        return behind
+        goal = (target.x_mm, target.y_mm)
+        if math.dist(hand_then[:2], goal) > _AIM_OK_MM or math.dist(shown, goal) <= _AIM_OK_MM:
+            return None  # the hand is off itself (an ordinary delay), or the tip is on target
+        return shown, target
+
+    def _devices_behind(self, state: GameState, target_id: str) -> bool:
+        """Without an actuated tip, the shown tip lags the hand (:meth:`_shown_off_hand`): its
+        command came late on a loaded machine; waiting for it costs no patience."""
+        if self.actuated_tip or self._shown_off_hand(state, target_id) is None:
+            return False
+        self.counters["devices_behind_delays"] += 1
+        return True
 
     def _resist_robot(self, p: _Pending, state: GameState, target_id: str, t_ns: int) -> bool:
         """The hand is on the target but the tip the game shows is not: an actuated tip has pulled
@@ -501,19 +507,16 @@ class SimulatedParticipant:
         time, a corrective movement of the hand by the error seen (target minus shown tip), timed
         by the same Fitts' law as any reach; the trigger waits for it. True if a correction was
         made (the pending action then waits for it)."""
-        target = Scene.from_state(state).by_id.get(target_id)
-        if target is None or state.tip_x_mm is None or state.tip_y_mm is None or not self.actuated_tip:
-            return False
-        if self._robot_corrections >= MAX_ROBOT_CORRECTIONS:
+        if not self.actuated_tip or self._robot_corrections >= MAX_ROBOT_CORRECTIONS:
             return False
         last = self.tip_track.last
         if last is None or any(isinstance(q.command, TipSegment) for q in self._pending):
             return False  # a movement is still to come: nothing to correct yet
-        hand_then = self.tip_track.at(state.tip_t_ns if state.tip_t_ns is not None else state.t_ns)
-        shown = (state.tip_x_mm, state.tip_y_mm)
+        off = self._shown_off_hand(state, target_id)
+        if off is None:
+            return False
+        shown, target = off
         goal = (target.x_mm, target.y_mm)
-        if math.dist(hand_then[:2], goal) > _AIM_OK_MM or math.dist(shown, goal) <= _AIM_OK_MM:
-            return False  # the hand is off itself (an ordinary delay), or the tip is on target
         start = max(last.end_ns, t_ns + self.lookahead_ns + round(self.params.hand_reaction_s * S))
         here = self.tip_track.at(start)
         to = (here[0] + goal[0] - shown[0], here[1] + goal[1] - shown[1], here[2])
