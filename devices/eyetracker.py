@@ -49,11 +49,13 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         for control in drain(ctx):
             if control.command == "start_trial":
                 tracker.start_trial(control.trial, control.t_ns)  # a new calibration, a new offset
-        t = ticker.wait()
-        origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
-        if not valid:
-            bus.count("invalid_samples")
-        pub.publish(simulated_gaze_ray(t, origin, direction, valid, pupil, EYETRACKER_DEVICE_OFFSET_NS))
+        rays = []
+        for t in ticker.wait_many():  # those due since the last wake, as one batch
+            origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
+            if not valid:
+                bus.count("invalid_samples")
+            rays.append(simulated_gaze_ray(t, origin, direction, valid, pupil, EYETRACKER_DEVICE_OFFSET_NS))
+        pub.publish_many(rays)
     return 0
 
 

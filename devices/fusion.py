@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from runtime import keys
-from runtime.bus import Bus, Inbox, Publisher
+from runtime.bus import Bus, Inbox
 from runtime.config import robot_geometry, screen_geometry
 from runtime.geometry import (
     Array,
@@ -197,29 +197,37 @@ def main(ctx: RoleContext) -> int:
         bus.set_state("ready")
         while not ctx.stop.is_set():
             batch = inbox.take(timeout_s=0.05 if held else 0.1, limit=TAKE_AT_ONCE)
+            # what one batch gives is published as one batch per stream (a backlog is worked
+            # through at a fraction of the bus's per-sample cost), tips before the gaze
+            tips: list[TipPosition] = []
+            gazes: list[ScreenGaze] = []
             for msg in batch:
                 if isinstance(msg, RigidBodyPose):
                     last_pose_s = time.monotonic()
-                    tip = tip_pub.publish(fusion.on_pose(msg))
+                    tip = fusion.on_pose(msg)
+                    tips.append(tip)
                     if msg.valid and not tip.valid:
                         bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
                 else:
                     held.append((time.monotonic(), msg))
-                release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
+                release_gaze(fusion, held, gazes, bus, last_pose_s)
             if not batch:
-                release_gaze(fusion, held, gaze_pub, bus, last_pose_s)
+                release_gaze(fusion, held, gazes, bus, last_pose_s)
+            tip_pub.publish_many(tips)
+            gaze_pub.publish_many(gazes)
     return 0
 
 
 def release_gaze(
     fusion: Fusion,
     held: deque[tuple[float, GazeRay]],
-    gaze_pub: Publisher[ScreenGaze],
+    out: list[ScreenGaze],
     bus: Bus,
     last_pose_s: float | None,
 ) -> None:
-    """Fuse the held gaze samples whose pose has arrived, in order; without it only once the pose
-    stream has gone quiet (``GAZE_HOLD_S``) or the sample has waited ``GAZE_HOLD_MAX_S``."""
+    """Fuse the held gaze samples whose pose has arrived, in order, into ``out``; without it only
+    once the pose stream has gone quiet (``GAZE_HOLD_S``) or the sample has waited
+    ``GAZE_HOLD_MAX_S``."""
     now_s = time.monotonic()
     while held:
         since_s, gaze = held[0]
@@ -230,7 +238,7 @@ def release_gaze(
         if waiting and now_s - since_s < patience_s:
             break
         held.popleft()
-        out = fusion.on_gaze(gaze)
-        if not out.valid:
+        fused = fusion.on_gaze(gaze)
+        if not fused.valid:
             bus.count("gaze_invalid")
-        gaze_pub.publish(out)
+        out.append(fused)

@@ -36,12 +36,14 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     ticker = Ticker(ctx.clock, cfg.rate_hz)
     frame = 0
     while not ctx.stop.is_set():
-        t = ticker.wait()
-        position, orientation, valid = mocap.sample(track, t)
-        pub.publish(
-            simulated_pose(t, frame, body_id, name, position, orientation, valid, MOCAP_DEVICE_OFFSET_NS)
-        )
-        frame += 1
+        poses = []
+        for t in ticker.wait_many():  # those due since the last wake, as one batch
+            position, orientation, valid = mocap.sample(track, t)
+            poses.append(
+                simulated_pose(t, frame, body_id, name, position, orientation, valid, MOCAP_DEVICE_OFFSET_NS)
+            )
+            frame += 1
+        pub.publish_many(poses)
     return 0
 
 

@@ -20,7 +20,7 @@ import socket
 import threading
 import time
 from collections import defaultdict, deque
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, TypeVar
 
@@ -31,6 +31,8 @@ from runtime.clock import SessionClock
 from runtime.clocksync import ClockSample, ClockSync, serve_clock
 from runtime.keys import SessionKeys
 from runtime.messages import (
+    MAX_BATCH,
+    MAX_PAYLOAD_BYTES,
     ClockOffset,
     Message,
     MessageError,
@@ -39,6 +41,8 @@ from runtime.messages import (
     ahead_of_clock,
     decode,
     encode,
+    encode_batch,
+    split_batch,
 )
 from runtime.security import ClientSecurity
 from runtime.streams import Stream, clock_stream
@@ -200,6 +204,32 @@ class Publisher(Generic[M]):
                 self._pub.put(encode(stamped))
         self._bus.count(f"sent:{self.key}")
         return stamped
+
+    def publish_many(self, msgs: Sequence[M]) -> list[M]:
+        """Stamp and publish ``msgs`` in order as few zenoh samples (:func:`encode_batch`):
+        what a subscriber receives is the same messages, one by one. For samples that are ready
+        at once; return the stamped messages."""
+        out: list[M] = []
+        with self._lock:
+            i = 0
+            while i < len(msgs):
+                encoded: list[bytes] = []
+                size = 2
+                while i < len(msgs) and len(encoded) < MAX_BATCH:
+                    stamped = msgspec.structs.replace(msgs[i], seq=self._seq)
+                    data = encode(stamped)
+                    if encoded and size + len(data) + 1 > MAX_PAYLOAD_BYTES:
+                        break
+                    self._seq += 1
+                    encoded.append(data)
+                    out.append(stamped)
+                    size += len(data) + 1
+                    i += 1
+                with self._bus.waiting_on_bus():
+                    self._pub.put(encode_batch(encoded))
+        if out:
+            self._bus.count(f"sent:{self.key}", len(out))
+        return out
 
     @property
     def matching(self) -> bool:
@@ -416,16 +446,19 @@ class Bus:
         (``rejected_future:<key>``, see :data:`runtime.messages.MAX_AHEAD_NS`)."""
 
         def on_sample(sample: zenoh.Sample) -> None:
-            payload = sample.payload.to_bytes()
+            for payload in split_batch(sample.payload.to_bytes()):
+                on_payload(sample.key_expr, payload)
+
+        def on_payload(key_expr: zenoh.KeyExpr, payload: bytes) -> None:
             try:
                 msg = decode(payload, cls)
             except MessageError as err:
                 kind = "rejected_out_of_range" if isinstance(err, OutOfRange) else "rejected"
-                self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {sample.key_expr}: {err}")
+                self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {key_expr}: {err}")
                 return
             ahead = ahead_of_clock(msg, self.clock.now_ns(), self.clock.time_scale)
             if ahead is not None:
-                self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {sample.key_expr}: {ahead}")
+                self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {key_expr}: {ahead}")
                 return
             self.count(f"received:{key}")
             try:
@@ -437,10 +470,13 @@ class Bus:
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
     def subscribe_raw(self, key: str, handler: Callable[[str, bytes], None]) -> None:
-        """Call ``handler(key, payload)`` for every sample under ``key`` (a key expression)."""
+        """Call ``handler(key, payload)`` for every message under ``key`` (a key expression),
+        undecoded; a batch (:func:`runtime.messages.encode_batch`) gives one call per message."""
 
         def on_sample(sample: zenoh.Sample) -> None:
-            handler(str(sample.key_expr), sample.payload.to_bytes())
+            key_expr = str(sample.key_expr)
+            for payload in split_batch(sample.payload.to_bytes()):
+                handler(key_expr, payload)
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 

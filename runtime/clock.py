@@ -82,6 +82,11 @@ class ManualClock:
         self.t_ns += dt_ns
 
 
+#: The least real time between two wakes of :meth:`Ticker.wait_many`: a device faster than this
+#: in real time (120 Hz at 20x is 2,400 Hz) publishes the ticks due since as one batch.
+MIN_WAKE_S = 0.002
+
+
 class Ticker:
     """Fires at a fixed session-time rate without drift: tick k is at ``start + k / rate``."""
 
@@ -90,6 +95,7 @@ class Ticker:
         self._period_ns = 1e9 / rate_hz
         self._start_ns = clock.now_ns() if start_ns is None else start_ns
         self._k = 0
+        self._woke_s: float | None = None  # monotonic, the last return of wait_many
 
     @property
     def next_ns(self) -> int:
@@ -103,10 +109,34 @@ class Ticker:
         did not run it in time) catches up tick by tick, so the count stays nominal; one that
         stalled for over five seconds of real time skips the missed ticks instead. (Real time: at
         10x a loaded machine easily leaves a process half a second behind, five session-seconds.)"""
-        now = self._clock.now_ns()
-        if now - self.next_ns > self.MAX_CATCH_UP_NS * max(1.0, self._clock.time_scale):
-            self._k = int((now - self._start_ns) / self._period_ns)
+        self._skip_if_stalled()
         t = self.next_ns
         self._clock.sleep_until(t)
         self._k += 1
         return t
+
+    def wait_many(self, min_wake_s: float = MIN_WAKE_S, limit: int = 256) -> list[int]:
+        """Sleep until the next tick, and at least ``min_wake_s`` of real time since the last
+        return; return the session times of every tick due by then (at least one, at most
+        ``limit``), in order, as :meth:`wait` one by one would have. A device that publishes
+        them together pays the bus's per-sample cost once per wake, not once per tick: below
+        ``1 / min_wake_s`` ticks per real second (500: every device at 1x) each wake has one."""
+        self._skip_if_stalled()
+        if self._woke_s is not None and isinstance(self._clock, SessionClock):
+            delay_s = self._woke_s + min_wake_s - time.monotonic()
+            if delay_s > 0:
+                time.sleep(delay_s)
+        self._clock.sleep_until(self.next_ns)
+        now = self._clock.now_ns()
+        ticks = [self.next_ns]
+        self._k += 1
+        while len(ticks) < limit and self.next_ns <= now:
+            ticks.append(self.next_ns)
+            self._k += 1
+        self._woke_s = time.monotonic()
+        return ticks
+
+    def _skip_if_stalled(self) -> None:
+        now = self._clock.now_ns()
+        if now - self.next_ns > self.MAX_CATCH_UP_NS * max(1.0, self._clock.time_scale):
+            self._k = int((now - self._start_ns) / self._period_ns)

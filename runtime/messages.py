@@ -575,6 +575,36 @@ def encode(message: Message) -> bytes:
     return _encoder.encode(message)
 
 
+#: The most messages one batch payload (:func:`encode_batch`) carries.
+MAX_BATCH = 256
+_split = msgspec.json.Decoder(list[msgspec.Raw])
+
+
+def encode_batch(encoded: list[bytes]) -> bytes:
+    """One payload carrying several encoded messages of one key, in order: a JSON array of them.
+    A publisher that has several samples ready at once (a device catching up, fusion working
+    through a backlog) sends them as one zenoh sample: at 20x a sample each cost most of a
+    loaded machine's CPU in zenoh's per-sample work, in the publisher, the router and every
+    subscriber. :func:`split_batch` gives the messages back; a single message stays as it is."""
+    return encoded[0] if len(encoded) == 1 else b"[" + b",".join(encoded) + b"]"
+
+
+def split_batch(payload: bytes) -> list[bytes]:
+    """The messages a payload carries: those of a batch (:func:`encode_batch`), in order, or the
+    payload itself. A payload that is not a well-formed batch of at most :data:`MAX_BATCH` is
+    given back whole, for the decoder to reject as one malformed message (as is one larger than
+    :data:`MAX_PAYLOAD_BYTES` in all)."""
+    if not payload.startswith(b"[") or len(payload) > MAX_PAYLOAD_BYTES:
+        return [payload]
+    try:
+        parts = _split.decode(payload)
+    except msgspec.DecodeError:
+        return [payload]
+    if not parts or len(parts) > MAX_BATCH:
+        return [payload]
+    return [bytes(part) for part in parts]
+
+
 def decode(payload: bytes | bytearray | memoryview, cls: type[M]) -> M:
     """Decode and validate ``payload`` as ``cls``; raise :class:`MessageError` on any fault."""
     if len(payload) > MAX_PAYLOAD_BYTES:

@@ -37,7 +37,14 @@ from foxglove.websocket import Capability, ServerListener
 from runtime.bus import Bus
 from runtime.experimenter import request
 from runtime.keys import STREAM_TYPES, SessionKeys
-from runtime.messages import MESSAGE_TYPES, ExperimenterReply, ExperimenterRequest, encode, json_schema_bytes
+from runtime.messages import (
+    MESSAGE_TYPES,
+    ExperimenterReply,
+    ExperimenterRequest,
+    encode,
+    json_schema_bytes,
+    split_batch,
+)
 from runtime.role import RoleContext
 from runtime.scene import LIVE_LOG_TIME, SCENE_SCHEMAS, schema_bytes
 
@@ -231,20 +238,17 @@ class Subscriptions(ServerListener):
     def take(self, limit: int) -> list[tuple[str, bytes, bytes | None]]:
         """Up to ``limit`` samples of each subscription, as ``(key, payload, attachment)``."""
         self._sync()
-        out = []
+        out: list[tuple[str, bytes, bytes | None]] = []
         for sub in self._subs.values():
             for _ in range(limit):
                 sample = sub.try_recv()
                 if sample is None:
                     break
                 attachment = sample.attachment
-                out.append(
-                    (
-                        str(sample.key_expr),
-                        sample.payload.to_bytes(),
-                        None if attachment is None else attachment.to_bytes(),
-                    )
-                )
+                key = str(sample.key_expr)
+                extra = None if attachment is None else attachment.to_bytes()
+                # a batch of samples (runtime.messages.encode_batch) goes out one by one
+                out.extend((key, payload, extra) for payload in split_batch(sample.payload.to_bytes()))
         return out
 
     def on_subscribe(self, client: Any, channel: Any) -> None:  # the server's thread

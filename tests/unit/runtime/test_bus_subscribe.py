@@ -12,7 +12,7 @@ import zenoh
 
 from runtime.bus import Bus, BusSettings, zenoh_config
 from runtime.clock import SessionClock
-from runtime.messages import MAX_AHEAD_NS, RigidBodyPose, encode
+from runtime.messages import MAX_AHEAD_NS, MAX_BATCH, RigidBodyPose, encode, encode_batch, split_batch
 from tests.support.roles import free_port, wait_for
 from tests.support.samples import sample_message
 
@@ -57,3 +57,45 @@ def test_each_kind_of_bad_sample_is_counted_under_its_name(
     wait_for(lambda: received, 5, "the good sample")
     assert received == [near]
     assert {k: bus.counters[f"{k}:{KEY}"] for k in bad} == {k: len(v) for k, v in bad.items()}
+
+
+def test_a_batch_reaches_the_subscribers_message_by_message(
+    peers: tuple[zenoh.Session, Bus, list[RigidBodyPose]],
+) -> None:
+    sender, bus, received = peers
+    samples: list[bytes] = []
+    raw: list[bytes] = []
+    watcher = sender.declare_subscriber(KEY, lambda s: samples.append(s.payload.to_bytes()))
+    bus.subscribe_raw(KEY, lambda k, p: raw.append(p))
+    time.sleep(0.3)
+    pose = sample_message(RigidBodyPose)
+    assert isinstance(pose, RigidBodyPose)
+    n = MAX_BATCH + 44  # two zenoh samples
+    sent = bus.publisher_at(KEY, RigidBodyPose).publish_many(
+        [msgspec.structs.replace(pose, t_ns=pose.t_ns + i) for i in range(n)]
+    )
+    wait_for(lambda: len(received) == n and len(samples) == 2, 5, "every message of the batches")
+    watcher.undeclare()
+    assert [m.seq for m in sent] == list(range(n))
+    assert received == sent  # in order, each one decoded and validated on its own
+    assert raw == [encode(m) for m in sent]  # and one raw payload each, for the recorder
+    assert [len(split_batch(s)) for s in samples] == [MAX_BATCH, 44]
+    assert bus.counters[f"sent:{KEY}"] == n
+
+
+def test_a_bad_message_in_a_batch_is_rejected_alone_and_a_broken_batch_whole(
+    peers: tuple[zenoh.Session, Bus, list[RigidBodyPose]],
+) -> None:
+    sender, bus, received = peers
+    pose = sample_message(RigidBodyPose)
+    assert isinstance(pose, RigidBodyPose)
+    good = [msgspec.structs.replace(pose, seq=i) for i in range(3)]
+    out_of_range = encode(msgspec.structs.replace(pose, seq=2**32))
+    sender.put(KEY, encode_batch([encode(good[0]), out_of_range, encode(good[1])]))
+    sender.put(KEY, b"[" + encode(pose) + b",{")  # not a batch: one malformed message
+    sender.put(KEY, b"[" + b",".join([encode(pose)] * (MAX_BATCH + 1)) + b"]")  # too many
+    sender.put(KEY, encode(good[2]))
+    wait_for(lambda: len(received) == 3, 5, "the good samples")
+    assert received == good
+    assert bus.counters[f"rejected_out_of_range:{KEY}"] == 1
+    assert bus.counters[f"rejected:{KEY}"] == 2
