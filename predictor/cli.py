@@ -115,6 +115,7 @@ def evaluate_main(
     seed: int = 0,
     n_jobs: int = -1,
     nested: bool = False,
+    adapt: bool = False,
 ) -> int:
     """Evaluate on ``recordings`` and write ``out``/report.json and plots.
 
@@ -124,6 +125,8 @@ def evaluate_main(
     :func:`resolve_gap_fill`); with ``model``, the model's own. ``n_jobs``: worker processes for
     loading and for the folds (joblib's convention, -1: one per core). ``nested``: also every
     protocol with each model's σ and gap reading chosen inside each training fold (report ``nested``).
+    ``adapt``: also the adaptation mode (report ``adaptation``, see
+    :func:`predictor.evaluate.run.plan_adaptation`).
     """
     out = Path(out)
     try:
@@ -141,6 +144,7 @@ def evaluate_main(
             out,
             n_jobs,
             nested,
+            adapt,
         )
         report["timing_s"]["total"] = round(time.perf_counter() - t0, 3)
     except (PredictorError, RecordingError, ValueError) as err:
@@ -172,6 +176,7 @@ def _run(
     out: Path,
     n_jobs: int = -1,
     nested: bool = False,
+    adapt: bool = False,
 ) -> dict[str, Any]:
     manifest: dict[str, Any] | None = None
     saved: dict[str, dict[str, Any]] = {}
@@ -198,8 +203,11 @@ def _run(
         report["protocols"] = {"model": block}
         report["model"] = {"path": str(model), "training": (manifest or {}).get("training")}
     else:
-        evaluation = evaluate(dataset, protocols, config, GAP_FILLS if compare_gaps else (), nested=nested)
+        gaps = GAP_FILLS if compare_gaps else ()
+        evaluation = evaluate(dataset, protocols, config, gaps, nested=nested, adapt=adapt)
         report["protocols"] = evaluation.protocols
+        if evaluation.adaptation is not None:
+            report["adaptation"] = evaluation.adaptation
         if evaluation.nested is not None:
             report["nested"] = evaluation.nested
         examples = evaluation.examples

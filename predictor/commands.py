@@ -61,6 +61,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             max_prior_s=args.max_prior_s,
             compare_gaps=args.compare_gaps,
             nested=args.nested,
+            adapt=args.adapt,
             **feature_options(args),
         )
 
@@ -102,6 +103,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--nested",
         action="store_true",
         help="also choose each model's sigma and gap reading inside each training fold (report 'nested')",
+    )
+    evaluate.add_argument(
+        "--adapt",
+        action="store_true",
+        help="also the adaptation mode: each held-out participant's first trial added to the training, "
+        "scored on their later trials against the model without it (report 'adaptation')",
     )
     evaluate.set_defaults(func=cmd_evaluate)
 

@@ -47,12 +47,22 @@ class Inner:
     participants: NDArray[np.str_]
 
 
+@dataclass(frozen=True)
+class Adaptation:
+    """The adaptation mode's addition to one fold's training: the held-out participants' first
+    trial (``episodes``), ``copies`` times (:func:`predictor.evaluate.sweep.fit_models`)."""
+
+    episodes: NDArray[np.int64]
+    copies: int
+
+
 def _fold(
     rows: RowSet,
     train_eps: NDArray[np.int64],
     test_eps: NDArray[np.int64],
     config: EvalConfig,
     inner: Inner,
+    adaptation: Adaptation | None,
     one_thread: bool,
 ) -> _FoldOutcome:
     """Fit at t_prior = 0 on the training episodes (their feature parameters chosen by an inner
@@ -67,7 +77,12 @@ def _fold(
             selection = select_features(
                 rows, train_eps, inner.participants, inner.protocol, config.models, grid, config.seed
             )
-        models = fit_models(rows, train_rows, config, rows.action, selection.params if selection else None)
+        adapt_rows, copies = (
+            (None, 0) if adaptation is None else (rows.rows_of(adaptation.episodes), adaptation.copies)
+        )
+        models = fit_models(
+            rows, train_rows, config, rows.action, selection.params if selection else None, adapt_rows, copies
+        )
         t1 = time.perf_counter()
         n_shifts = config.max_shift + 1
         restriction = None
@@ -101,6 +116,8 @@ class CrossValidation:
     config: EvalConfig
     folds: tuple[Split, ...]
     inner: Inner
+    #: Per fold, what the adaptation mode adds to its training (None: nothing).
+    adaptations: tuple[Adaptation | None, ...] | None = None
 
 
 def plan(dataset: Dataset, rows: RowSet, protocol: str, config: EvalConfig) -> CrossValidation:
@@ -114,9 +131,19 @@ def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
     worker never idles at the end of one cross-validation while the other finishes its last fold
     (five folds on two cores would leave one core idle for a fifth of the time)."""
     jobs = [
-        (k, (cv.rows, train, test, cv.config, cv.inner))
+        (
+            k,
+            (
+                cv.rows,
+                train,
+                test,
+                cv.config,
+                cv.inner,
+                None if cv.adaptations is None else cv.adaptations[f],
+            ),
+        )
         for k, cv in enumerate(cvs)
-        for train, test in cv.folds
+        for f, (train, test) in enumerate(cv.folds)
     ]
     order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][1]))
     done = dict(zip(order, _run_folds([jobs[j][1] for j in order]), strict=True))
@@ -126,14 +153,16 @@ def run_all(cvs: Sequence[CrossValidation]) -> list[SweepResult]:
     return [_merge(cv.rows, cv.config, outs) for cv, outs in zip(cvs, per_cv, strict=True)]
 
 
-_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig, Inner]
+_Job = tuple[RowSet, NDArray[np.int64], NDArray[np.int64], EvalConfig, Inner, Adaptation | None]
 
 
 def _cost(job: _Job) -> float:
     """A fold's work, roughly: feature values scored over the sweep, plus those fitted on."""
-    rows, train_eps, test_eps, config, _ = job
+    rows, train_eps, test_eps, config, _, adaptation = job
     width = rows.segments.shape[1] * rows.window + rows.extra.shape[1]
     n_train, n_test = (int(np.isin(rows.episode, e).sum()) for e in (train_eps, test_eps))
+    if adaptation is not None:
+        n_train += adaptation.copies * int(np.isin(rows.episode, adaptation.episodes).sum())
     fits = 1 + len(config.feature_grid) * INNER_FOLDS
     return float(width * len(config.models) * (n_test * (config.max_shift + 1) + n_train * fits))
 

@@ -20,12 +20,22 @@ def fit_models(
     config: EvalConfig,
     action: Action,
     params: dict[str, FeatureParams] | None = None,
+    adapt_rows: NDArray[np.int64] | None = None,
+    copies: int = 0,
 ) -> dict[str, Any]:
     """Every configured model fitted on the t_prior = 0 windows of ``train_rows`` (those of
     episodes with a target among their candidates: :meth:`RowSet.trainable`), with its ``params``
-    (default: ``config.features`` for all)."""
+    (default: ``config.features`` for all). ``adapt_rows`` (the adaptation mode: the new
+    participant's first trial) are added ``copies`` times, each copy its own episodes, so that
+    they weigh as much as ``copies`` times their number of other people's episodes."""
     train_rows = rows.trainable(train_rows)
     X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
+    if adapt_rows is not None and copies > 0 and len(adapt_rows):
+        extra = rows.trainable(adapt_rows)
+        n = len(rows.episodes)
+        X = np.vstack([X, *[rows.X(0, extra)] * copies])
+        y = np.concatenate([y, *[rows.y[extra]] * copies])
+        groups = np.concatenate([groups, *[rows.episode[extra] + (k + 1) * n for k in range(copies)]])
     chosen = params or {}
     with single_openmp():
         return {
