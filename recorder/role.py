@@ -44,7 +44,9 @@ DRAIN_SLICE_S = 0.05
 #: Samples taken from the queue at once (the slice's time is checked between batches).
 DRAIN_BATCH = 128
 #: At ``end_trial`` the recorder first takes in the game's stream up to the command's time (a
-#: loaded machine delivers it late, and the trial's ``trial_complete`` is in it), at most this long.
+#: loaded machine delivers it late, and the trial's ``trial_complete`` is in it); it gives up only
+#: when that stream has not moved on for this long (a recorder seconds behind on an overloaded
+#: machine catches up however long it takes: 5 s in all lost a trial's end).
 END_CATCH_UP_S = 5.0
 
 
@@ -283,9 +285,13 @@ def main(ctx: RoleContext) -> int:
 def catch_up(
     inbox: Inbox[tuple[str, bytes, int]], recorder: Recorder, meter: RateMeter, bus: Bus, end_ns: int
 ) -> None:
-    """Write what arrives until the game's stream is in up to ``end_ns`` (``END_CATCH_UP_S`` at most)."""
+    """Write what arrives until the game's stream is in up to ``end_ns``; give up once it has
+    not moved on for ``END_CATCH_UP_S``."""
     deadline = time.monotonic() + END_CATCH_UP_S
+    reached = recorder.game_state_ns
     while not recorder.caught_up(end_ns):
+        if recorder.game_state_ns != reached:  # still coming in: slow, not stopped
+            reached, deadline = recorder.game_state_ns, time.monotonic() + END_CATCH_UP_S
         if time.monotonic() > deadline:
             bus.fault("end_not_caught_up", f"recorder: the game had not reached {end_ns} at end_trial")
             return

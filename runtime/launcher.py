@@ -55,6 +55,9 @@ STOP_GRACE_S = 3.0
 POLL_S = 0.02
 #: Between a trial's last event and the command that closes its file: the event reaches the recorder.
 END_SETTLE_S = 0.25
+#: How long the recorder may stand still (no CPU used) before closing a trial's file counts as
+#: failed; however long it works through its queue does not count.
+RECORDER_CLOSE_S = 10.0
 KILL_GRACE_S = 1.5
 #: Real seconds a replayed trial may wait, without any role taking in a sample, for its roles to take
 #: in every replayed sample (fusion and the game can be far behind on a loaded machine).
@@ -423,6 +426,26 @@ class Launcher:
                 flush=True,
             )
 
+    def working(self, role: str) -> Callable[[], float]:
+        """When ``role``'s local process last used CPU, for :meth:`wait_until`'s ``since``: the
+        recorder working through seconds of backlog at a trial's end on an overloaded machine is
+        slow, not stuck (its own catch-up gives up when the game's stream stops coming). A
+        remote role, or one without ``/proc``, gives the time of the call: a plain bound."""
+        last = time.monotonic()
+        before: int | None = None
+
+        def since() -> float:
+            nonlocal last, before
+            proc = self.procs.get(role)
+            sample = probe(proc.popen.pid) if proc is not None else None
+            if sample is not None:
+                if before is not None and sample.cpu_ns > before:
+                    last = time.monotonic()
+                before = sample.cpu_ns
+            return last
+
+        return since
+
     def startup_progress(self, roles: Sequence[str]) -> Callable[[], float]:
         """When the start-up of ``roles`` last moved, for :meth:`wait_until`'s ``since``: a role
         reported for the first time or became ready, or a local role that has not yet reported
@@ -581,7 +604,10 @@ class Launcher:
         control.publish(command("end_trial"))
         if "recorder" in cfg.roles.enabled():
             self.wait_until(
-                lambda: self.board.detail_of("recorder") == f"closed {index}", 10.0, "the recorder to close"
+                lambda: self.board.detail_of("recorder") == f"closed {index}",
+                RECORDER_CLOSE_S,
+                "the recorder to close",
+                since=self.working("recorder"),
             )
 
     def replay_drained(self) -> tuple[Callable[[], bool], Callable[[], float]]:
