@@ -6,6 +6,8 @@ Backends: ``simulated`` (the simulated participant's eyes seen by a tracker with
 
 from __future__ import annotations
 
+import numpy as np
+
 from devices.backends import Backend, BackendError, pick
 from runtime import keys
 from runtime.bus import Bus
@@ -49,12 +51,24 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
         for control in drain(ctx):
             if control.command == "start_trial":
                 tracker.start_trial(control.trial, control.t_ns)  # a new calibration, a new offset
+        # those due since the last wake, as one batch, computed at once (see the OptiTrack's)
+        ticks = ticker.wait_many()
+        t_ns = np.asarray(ticks, dtype=np.int64)
+        rotations, translations = mocap.true_poses_many(tip, t_ns)
+        origins, directions, valid, pupils = tracker.sample_many(gaze, rotations, translations, t_ns)
         rays = []
-        for t in ticker.wait_many():  # those due since the last wake, as one batch
-            origin, direction, valid, pupil = tracker.sample(gaze, mocap.true_pose(tip, t), t)
-            if not valid:
+        for t, origin, direction, ok, pupil in zip(
+            ticks, origins.tolist(), directions.tolist(), valid.tolist(), pupils.tolist(), strict=True
+        ):
+            if not ok:
                 bus.count("invalid_samples")
-            rays.append(simulated_gaze_ray(t, origin, direction, valid, pupil, EYETRACKER_DEVICE_OFFSET_NS))
+                rays.append(simulated_gaze_ray(t, None, None, False, None, EYETRACKER_DEVICE_OFFSET_NS))
+            else:
+                rays.append(
+                    simulated_gaze_ray(
+                        t, tuple(origin), tuple(direction), True, pupil, EYETRACKER_DEVICE_OFFSET_NS
+                    )
+                )
         pub.publish_many(rays)
     return 0
 

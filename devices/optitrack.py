@@ -6,6 +6,8 @@ to our own client with ``transport: natnet``), ``natnet`` (Motive), ``replay`` (
 
 from __future__ import annotations
 
+import numpy as np
+
 from devices.backends import Backend, pick
 from runtime import keys
 from runtime.bus import Bus
@@ -36,13 +38,17 @@ def run_simulated(ctx: RoleContext, bus: Bus) -> int:
     ticker = Ticker(ctx.clock, cfg.rate_hz)
     frame = 0
     while not ctx.stop.is_set():
-        poses = []
-        for t in ticker.wait_many():  # those due since the last wake, as one batch
-            position, orientation, valid = mocap.sample(track, t)
-            poses.append(
-                simulated_pose(t, frame, body_id, name, position, orientation, valid, MOCAP_DEVICE_OFFSET_NS)
+        # those due since the last wake, as one batch, computed at once (at 20x one tick at a
+        # time cost a third of a core: a loaded machine then fell seconds behind)
+        ticks = ticker.wait_many()
+        positions, orientations, valid = mocap.sample_many(track, np.asarray(ticks, dtype=np.int64))
+        poses = [
+            simulated_pose(t, frame + i, body_id, name, tuple(p), tuple(o), v, MOCAP_DEVICE_OFFSET_NS)
+            for i, (t, p, o, v) in enumerate(
+                zip(ticks, positions.tolist(), orientations.tolist(), valid.tolist(), strict=True)
             )
-            frame += 1
+        ]
+        frame += len(ticks)
         pub.publish_many(poses)
     return 0
 

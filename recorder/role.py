@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import struct
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -266,11 +267,11 @@ def main(ctx: RoleContext) -> int:
                     recorder.open(control)
                     bus.set_state("running", f"recording {control.trial}")
                 elif control.command == "end_trial":
-                    catch_up(inbox, recorder, meter, bus, control.t_ns)
+                    catch_up(inbox, recorder, meter, bus, control.t_ns, ctx.stop)
                     recorder.close()
                     bus.set_state("running", f"closed {control.trial}")
                 elif control.command == "abandon_trial":
-                    catch_up(inbox, recorder, meter, bus, control.t_ns)  # the redo's event is in
+                    catch_up(inbox, recorder, meter, bus, control.t_ns, ctx.stop)  # the redo's event is in
                     recorder.abandon()
                     bus.set_state("running", f"abandoned {control.trial}")
             if ctx.stop.is_set():
@@ -283,13 +284,20 @@ def main(ctx: RoleContext) -> int:
 
 
 def catch_up(
-    inbox: Inbox[tuple[str, bytes, int]], recorder: Recorder, meter: RateMeter, bus: Bus, end_ns: int
+    inbox: Inbox[tuple[str, bytes, int]],
+    recorder: Recorder,
+    meter: RateMeter,
+    bus: Bus,
+    end_ns: int,
+    stop: threading.Event,
 ) -> None:
     """Write what arrives until the game's stream is in up to ``end_ns``; give up once it has
-    not moved on for ``END_CATCH_UP_S``."""
+    not moved on for ``END_CATCH_UP_S``, or when the role is stopped (the main loop then writes
+    what is queued). Checking ``stop`` is also the main loop's liveness mark: a catch-up of
+    seconds is work, not a hang."""
     deadline = time.monotonic() + END_CATCH_UP_S
     reached = recorder.game_state_ns
-    while not recorder.caught_up(end_ns):
+    while not recorder.caught_up(end_ns) and not stop.is_set():
         if recorder.game_state_ns != reached:  # still coming in: slow, not stopped
             reached, deadline = recorder.game_state_ns, time.monotonic() + END_CATCH_UP_S
         if time.monotonic() > deadline:

@@ -82,9 +82,20 @@ class ManualClock:
         self.t_ns += dt_ns
 
 
-#: The least real time between two wakes of :meth:`Ticker.wait_many`: a device faster than this
-#: in real time (120 Hz at 20x is 2,400 Hz) publishes the ticks due since as one batch.
+#: The real time between two wakes of :meth:`Ticker.wait_many` lies between these: a device
+#: faster than that in real time (120 Hz at 20x is 2,400 Hz) computes and publishes the ticks due
+#: since as one batch. A wake costs about as much as one tick (numpy's and zenoh's cost per call),
+#: so at 2 ms a wake the two simulated devices alone needed most of a core at any time scale.
 MIN_WAKE_S = 0.002
+MAX_WAKE_S = 0.01
+#: The session time a tick may wait for its wake, which sets the interval between the bounds:
+#: 100 ms at 10x and above (10 ms, 5 ms a wake), 10 ms of real time at 1x.
+WAKE_LAG_S = 0.1
+
+
+def wake_interval_s(time_scale: float) -> float:
+    """The real seconds between two wakes of a ticker at ``time_scale``."""
+    return min(MAX_WAKE_S, max(MIN_WAKE_S, WAKE_LAG_S / time_scale))
 
 
 class Ticker:
@@ -115,12 +126,15 @@ class Ticker:
         self._k += 1
         return t
 
-    def wait_many(self, min_wake_s: float = MIN_WAKE_S, limit: int = 256) -> list[int]:
+    def wait_many(self, min_wake_s: float | None = None, limit: int = 256) -> list[int]:
         """Sleep until the next tick, and at least ``min_wake_s`` of real time since the last
-        return; return the session times of every tick due by then (at least one, at most
-        ``limit``), in order, as :meth:`wait` one by one would have. A device that publishes
-        them together pays the bus's per-sample cost once per wake, not once per tick: below
-        ``1 / min_wake_s`` ticks per real second (500: every device at 1x) each wake has one."""
+        return (:func:`wake_interval_s` of the clock's time scale unless given); return the
+        session times of every tick due by then (at least one, at most ``limit``), in order, as
+        :meth:`wait` one by one would have. A device that computes and publishes them together
+        pays its cost per call once per wake, not once per tick: below ``1 / min_wake_s`` ticks
+        per real second each wake has one."""
+        if min_wake_s is None:
+            min_wake_s = wake_interval_s(self._clock.time_scale)
         self._skip_if_stalled()
         if self._woke_s is not None and isinstance(self._clock, SessionClock):
             delay_s = self._woke_s + min_wake_s - time.monotonic()

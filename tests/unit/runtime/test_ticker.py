@@ -5,7 +5,17 @@ from __future__ import annotations
 import itertools
 import time
 
-from runtime.clock import ManualClock, SessionClock, Ticker
+import pytest
+
+from runtime.clock import (
+    MAX_WAKE_S,
+    MIN_WAKE_S,
+    WAKE_LAG_S,
+    ManualClock,
+    SessionClock,
+    Ticker,
+    wake_interval_s,
+)
 
 
 def test_wait_many_gives_every_tick_once_and_batches_a_fast_device() -> None:
@@ -30,3 +40,10 @@ def test_wait_many_at_a_slow_rate_is_wait() -> None:
     clock = ManualClock(t_ns=5)
     one, many = Ticker(clock, rate_hz=100.0), Ticker(ManualClock(t_ns=5), rate_hz=100.0)
     assert [one.wait() for _ in range(5)] == [t for _ in range(5) for t in many.wait_many()]
+
+
+def test_the_wake_interval_bounds_the_session_time_a_tick_waits() -> None:
+    assert wake_interval_s(1.0) == MAX_WAKE_S  # real time: 10 ms
+    assert wake_interval_s(10.0) == pytest.approx(WAKE_LAG_S / 10)
+    assert wake_interval_s(20.0) * 20 == pytest.approx(WAKE_LAG_S)  # 100 ms of session time
+    assert wake_interval_s(1000.0) == MIN_WAKE_S
