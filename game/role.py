@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from typing import Any
 
 import pygame
@@ -31,7 +32,7 @@ from game.pointer import PointerTracker
 from game.render import Renderer
 from game.runner import Input, TrialRunner, actuator_params, game_params
 from runtime.bus import Bus, Inbox, Publisher
-from runtime.clock import SessionClock, Ticker
+from runtime.clock import SessionClock, Ticker, wake_interval_s
 from runtime.keys import (
     ASSIST_COMMAND,
     FUSION_TIP,
@@ -83,6 +84,12 @@ class GameRole:
     def run(self) -> None:
         ctx, clock = self.ctx, self.ctx.clock
         ticker = Ticker(clock, ctx.config.game.state_rate_hz)
+        # The states go out as one batch per wake interval (at 20x, 60 Hz is 1,200 states a real
+        # second: one zenoh sample each cost the game, the recorder and the participant more
+        # than the machine had); each is still computed at its own tick.
+        wake_s = wake_interval_s(clock.time_scale)
+        pending: list[GameState] = []
+        published_s = 0.0
         while not ctx.stop.is_set():
             inputs = self.inbox.take(seconds_until(clock, ticker.next_ns))
             self.apply_controls()
@@ -90,11 +97,16 @@ class GameRole:
             if clock.now_ns() >= ticker.next_ns:
                 t_ns = ticker.wait()
                 self.runner.step(t_ns)
-                self.display.offer(self.states.publish(self.runner.state(t_ns)))
+                pending.append(self.runner.state(t_ns))
+            if pending and time.monotonic() - published_s >= wake_s:
+                self.display.offer(self.states.publish_many(pending)[-1])
+                pending, published_s = [], time.monotonic()
             if self.display.quit_requested:
                 log.info("the game window was closed: stopping")
                 ctx.stop.set()
             self.show_detail()
+        if pending:
+            self.states.publish_many(pending)
         self.screenshot(None)
 
     def apply_controls(self) -> None:

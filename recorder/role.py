@@ -256,7 +256,12 @@ def main(ctx: RoleContext) -> int:
     recover_unfinished(ctx.session_dir)
     with ctx.open_bus() as bus:
         clock = ctx.clock
-        bus.subscribe_raw(ctx.keys.all_data, lambda k, p: inbox.put((k, p, clock.now_ns())))
+
+        def on_sample(key: str, payloads: list[bytes]) -> None:
+            now_ns = clock.now_ns()
+            inbox.put_many([(key, p, now_ns) for p in payloads])
+
+        bus.subscribe_raw_many(ctx.keys.all_data, on_sample)
         if ctx.config.roles.viewer is not None:
             recorder.live = LiveScene(bus)
         bus.set_state("ready", "idle")

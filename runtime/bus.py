@@ -15,7 +15,6 @@ import contextlib
 import json
 import logging
 import os
-import queue
 import socket
 import threading
 import time
@@ -147,31 +146,56 @@ class Inbox(Generic[T]):
 
     def __init__(self, bound: int | None = None, when_full: Literal["block", "drop"] = "block") -> None:
         self.bound, self.when_full = bound, when_full
-        self._queue: queue.Queue[T] | queue.SimpleQueue[T] = (
-            queue.SimpleQueue() if bound is None else queue.Queue(maxsize=bound)
-        )
+        # a deque under one condition, not a queue.Queue: a zenoh sample carries a batch of up to
+        # 256 messages, and one lock and one wake-up per batch (put_many) instead of one per
+        # message cost a loaded recorder most of its time
+        self._items: deque[T] = deque()
+        self._cond = threading.Condition(threading.Lock())
         self.dropped = 0
 
     def put(self, item: T) -> None:
-        if self.when_full == "drop" and isinstance(self._queue, queue.Queue):
-            try:
-                self._queue.put_nowait(item)
-            except queue.Full:
-                self.dropped += 1
-        else:
-            self._queue.put(item)
+        self.put_many((item,))
+
+    def put_many(self, items: Sequence[T]) -> None:
+        """Queue ``items`` in order: when bounded and full, wait for room (``block``, item by
+        item as room comes) or drop what does not fit (``drop``)."""
+        if not items:
+            return
+        with self._cond:
+            if self.bound is None:
+                self._items.extend(items)
+            elif self.when_full == "drop":
+                room = max(0, self.bound - len(self._items))
+                self._items.extend(items[:room])
+                self.dropped += max(0, len(items) - room)
+            else:
+                i = 0
+                while i < len(items):
+                    while len(self._items) >= self.bound:
+                        self._cond.wait()
+                    room = self.bound - len(self._items)
+                    self._items.extend(items[i : i + room])
+                    i += room
+                    self._cond.notify_all()
+                return
+            self._cond.notify_all()
 
     def take(self, timeout_s: float = 0.0, limit: int | None = None) -> list[T]:
         """Everything queued, at most ``limit`` items; if nothing is, wait up to ``timeout_s`` for
         the first."""
-        items: list[T] = []
-        try:
-            items.append(self._queue.get(timeout=timeout_s) if timeout_s > 0 else self._queue.get_nowait())
-            while limit is None or len(items) < limit:
-                items.append(self._queue.get_nowait())
-        except queue.Empty:
-            pass
-        return items
+        with self._cond:
+            if not self._items and timeout_s > 0:
+                self._cond.wait_for(lambda: bool(self._items), timeout_s)
+            n = len(self._items) if limit is None else min(limit, len(self._items))
+            if n == len(self._items):
+                items = list(self._items)
+                self._items.clear()
+            else:
+                pop = self._items.popleft
+                items = [pop() for _ in range(n)]
+            if items and self.bound is not None:
+                self._cond.notify_all()  # room for a put that waits
+            return items
 
     def batches(self, stop: threading.Event, timeout_s: float, limit: int | None = None) -> Iterator[list[T]]:
         """Batches as :meth:`take` gives them (empty ones too, every ``timeout_s``: the loop stays
@@ -180,7 +204,8 @@ class Inbox(Generic[T]):
             yield self.take(timeout_s, limit)
 
     def empty(self) -> bool:
-        return self._queue.empty()
+        with self._cond:
+            return not self._items
 
 
 class Publisher(Generic[M]):
@@ -428,7 +453,7 @@ class Bus:
         """One :class:`Inbox` that every message of ``streams`` goes into, in arrival order."""
         inbox: Inbox[Any] = Inbox(bound, when_full)
         for stream in streams:
-            self.subscribe(stream, inbox.put)
+            self.subscribe_key_many(self.keys.data(*stream), stream.type, inbox.put_many)
         return inbox
 
     def subscribe(self, stream: Stream[M], handler: Callable[[M], None]) -> None:
@@ -445,24 +470,41 @@ class Bus:
         (``rejected_out_of_range:<key>``), one stamped far ahead of this role's session clock
         (``rejected_future:<key>``, see :data:`runtime.messages.MAX_AHEAD_NS`)."""
 
-        def on_sample(sample: zenoh.Sample) -> None:
-            for payload in split_batch(sample.payload.to_bytes()):
-                on_payload(sample.key_expr, payload)
+        def each(msgs: list[M]) -> None:
+            for msg in msgs:
+                try:
+                    handler(msg)
+                except Exception:
+                    self.count(f"handler_errors:{key}")
+                    log.exception("%s: handler for %s failed", self.role, key)
 
-        def on_payload(key_expr: zenoh.KeyExpr, payload: bytes) -> None:
-            try:
-                msg = decode(payload, cls)
-            except MessageError as err:
-                kind = "rejected_out_of_range" if isinstance(err, OutOfRange) else "rejected"
-                self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {key_expr}: {err}")
+        self.subscribe_key_many(key, cls, each)
+
+    def subscribe_key_many(self, key: str, cls: type[M], handler: Callable[[list[M]], None]) -> None:
+        """:meth:`subscribe_key`, with ``handler`` called once per zenoh sample with the valid
+        messages it carries (a batch, :func:`runtime.messages.encode_batch`), in order."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            key_expr = sample.key_expr
+            now_ns = self.clock.now_ns()
+            good: list[M] = []
+            for payload in split_batch(sample.payload.to_bytes()):
+                try:
+                    msg = decode(payload, cls)
+                except MessageError as err:
+                    kind = "rejected_out_of_range" if isinstance(err, OutOfRange) else "rejected"
+                    self.fault(f"{kind}:{key}", f"{self.role}: rejected a message on {key_expr}: {err}")
+                    continue
+                ahead = ahead_of_clock(msg, now_ns, self.clock.time_scale)
+                if ahead is not None:
+                    self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {key_expr}: {ahead}")
+                    continue
+                good.append(msg)
+            if not good:
                 return
-            ahead = ahead_of_clock(msg, self.clock.now_ns(), self.clock.time_scale)
-            if ahead is not None:
-                self.fault(f"rejected_future:{key}", f"{self.role}: rejected on {key_expr}: {ahead}")
-                return
-            self.count(f"received:{key}")
+            self.count(f"received:{key}", len(good))
             try:
-                handler(msg)
+                handler(good)
             except Exception:
                 self.count(f"handler_errors:{key}")
                 log.exception("%s: handler for %s failed", self.role, key)
@@ -477,6 +519,14 @@ class Bus:
             key_expr = str(sample.key_expr)
             for payload in split_batch(sample.payload.to_bytes()):
                 handler(key_expr, payload)
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def subscribe_raw_many(self, key: str, handler: Callable[[str, list[bytes]], None]) -> None:
+        """:meth:`subscribe_raw`, with one call ``handler(key, payloads)`` per zenoh sample."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            handler(str(sample.key_expr), split_batch(sample.payload.to_bytes()))
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
