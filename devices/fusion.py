@@ -12,6 +12,7 @@ from __future__ import annotations
 import bisect
 import time
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,12 +22,9 @@ from runtime.bus import Bus, Inbox
 from runtime.config import robot_geometry, screen_geometry
 from runtime.geometry import (
     Array,
-    GeometryError,
     Pose,
     RobotGeometry,
     Screen,
-    gaze_on_screen,
-    tip_on_screen,
 )
 from runtime.geometry_vectorised import intersect_many, matvec, quat_to_matrix_many, to_screen_mm_many
 from runtime.messages import MAX_ABS_MM, GazeRay, RigidBodyPose, ScreenGaze, TipPosition
@@ -49,16 +47,6 @@ GAZE_HOLD_S = 0.5
 #: beyond any lag of a live pose stream (3 s, the bound before, was reached at 20x on a loaded
 #: machine, and the gaze was fused with a stale pose).
 GAZE_HOLD_MAX_S = 30.0
-
-
-def body_pose(msg: RigidBodyPose) -> Pose | None:
-    """The pose a valid sample reports; None when invalid or its orientation is no rotation."""
-    if not msg.valid:
-        return None
-    try:
-        return Pose.from_quat(msg.position_m, msg.orientation_xyzw)
-    except GeometryError:
-        return None
 
 
 def bounded(*values_mm: float) -> bool:
@@ -126,30 +114,68 @@ class Fusion:
         return self._poses[i - 1] if i > 0 else None
 
     def on_pose(self, msg: RigidBodyPose) -> TipPosition:
-        pose = body_pose(msg)
-        if not self._times or msg.t_ns >= self._times[-1]:
-            self._times.append(msg.t_ns)
-            self._poses.append(pose)
-            if len(self._times) > 2 * POSE_HISTORY:
-                del self._times[:POSE_HISTORY], self._poses[:POSE_HISTORY]
-        self.pose = pose
-        tip = tip_on_screen(self.screen, self.robot, pose) if pose is not None else None
-        if tip is None or not bounded(*tip):
-            return tip_position(msg.t_ns, msg.seq, None)
-        return tip_position(msg.t_ns, msg.seq, (float(tip[0]), float(tip[1]), float(tip[2])))
+        return self.on_poses([msg])[0]
 
     def on_gaze(self, msg: GazeRay) -> ScreenGaze:
-        hit = None
-        pose = self.pose_at(msg.t_ns - POSE_LAG_NS)
-        if msg.valid and msg.origin_mm is not None and msg.direction is not None and pose is not None:
-            hit = gaze_on_screen(self.screen, self.robot, pose, msg.origin_mm, msg.direction)
-        if hit is not None and not bounded(hit[0][0], hit[0][1], hit[1]):
-            hit = None  # a ray that grazes the screen meets it a kilometre away: no gaze point
-        if hit is None:
-            return screen_gaze(msg.t_ns, msg.seq, None)
-        point, distance_mm = hit
-        x, y = float(point[0]), float(point[1])
-        return screen_gaze(msg.t_ns, msg.seq, (x, y), distance_mm, self.screen.contains(x, y))
+        return self.on_gazes([msg])[0]
+
+    def on_poses(self, msgs: Sequence[RigidBodyPose]) -> list[TipPosition]:
+        """One tip sample per pose, in order, computed at once (numpy's cost per call, paid
+        per batch instead of per sample, was most of fusion's time at 20x); each pose is kept
+        for the gaze samples of its time."""
+        if not msgs:
+            return []
+        q = np.array([m.orientation_xyzw for m in msgs], dtype=np.float64)
+        p = np.array([m.position_m for m in msgs], dtype=np.float64)
+        norm = np.einsum("ni,ni->n", q, q)
+        usable = np.array([m.valid for m in msgs]) & np.isfinite(norm) & (norm >= 1e-12)
+        q[~usable] = (0.0, 0.0, 0.0, 1.0)  # computed, then not used: no rotation to make of it
+        rotations = quat_to_matrix_many(q)
+        tips = self.tips_many(rotations, p)
+        out: list[TipPosition] = []
+        for i, (msg, ok, tip) in enumerate(zip(msgs, usable.tolist(), tips.tolist(), strict=True)):
+            pose = Pose(rotations[i], p[i]) if ok else None
+            if not self._times or msg.t_ns >= self._times[-1]:
+                self._times.append(msg.t_ns)
+                self._poses.append(pose)
+            self.pose = pose
+            if pose is None or not bounded(*tip):
+                out.append(tip_position(msg.t_ns, msg.seq, None))
+            else:
+                out.append(tip_position(msg.t_ns, msg.seq, (tip[0], tip[1], tip[2])))
+        if len(self._times) > 2 * POSE_HISTORY:
+            del self._times[:POSE_HISTORY], self._poses[:POSE_HISTORY]
+        return out
+
+    def on_gazes(self, msgs: Sequence[GazeRay]) -> list[ScreenGaze]:
+        """One gaze point per ray, in order, each with the newest pose taken at least
+        :data:`POSE_LAG_NS` before it, computed at once."""
+        rows: list[int] = []
+        rotations, positions, origins, directions = [], [], [], []
+        for i, msg in enumerate(msgs):
+            pose = self.pose_at(msg.t_ns - POSE_LAG_NS)
+            if msg.valid and msg.origin_mm is not None and msg.direction is not None and pose is not None:
+                rows.append(i)
+                rotations.append(pose.rotation)
+                positions.append(pose.translation)
+                origins.append(msg.origin_mm)
+                directions.append(msg.direction)
+        fused: dict[int, tuple[float, float, float, bool]] = {}
+        if rows:
+            points, distance, hit, on = self.gaze_many(
+                np.array(rotations), np.array(positions), np.array(origins), np.array(directions)
+            )
+            for k, i in enumerate(rows):
+                if hit[k]:
+                    fused[i] = (float(points[k, 0]), float(points[k, 1]), float(distance[k]), bool(on[k]))
+        out: list[ScreenGaze] = []
+        for i, msg in enumerate(msgs):
+            f = fused.get(i)
+            if f is None:
+                out.append(screen_gaze(msg.t_ns, msg.seq, None))
+            else:
+                out.append(screen_gaze(msg.t_ns, msg.seq, (f[0], f[1]), f[2], f[3]))
+        return out
 
     # --- many samples at once (the batch simulator) ---------------------------------------------
 
@@ -201,18 +227,16 @@ def main(ctx: RoleContext) -> int:
             # through at a fraction of the bus's per-sample cost), tips before the gaze
             tips: list[TipPosition] = []
             gazes: list[ScreenGaze] = []
-            for msg in batch:
-                if isinstance(msg, RigidBodyPose):
-                    last_pose_s = time.monotonic()
-                    tip = fusion.on_pose(msg)
+            now_s = time.monotonic()
+            poses = [m for m in batch if isinstance(m, RigidBodyPose)]
+            if poses:
+                last_pose_s = now_s
+                for msg, tip in zip(poses, fusion.on_poses(poses), strict=True):
                     tips.append(tip)
                     if msg.valid and not tip.valid:
                         bus.fault("unusable_pose", f"fusion: pose seq {msg.seq} gives no tip on the screen")
-                else:
-                    held.append((time.monotonic(), msg))
-                release_gaze(fusion, held, gazes, bus, last_pose_s)
-            if not batch:
-                release_gaze(fusion, held, gazes, bus, last_pose_s)
+            held.extend((now_s, m) for m in batch if isinstance(m, GazeRay))
+            release_gaze(fusion, held, gazes, bus, last_pose_s)
             tip_pub.publish_many(tips)
             gaze_pub.publish_many(gazes)
     return 0
@@ -229,16 +253,18 @@ def release_gaze(
     once the pose stream has gone quiet (``GAZE_HOLD_S``) or the sample has waited
     ``GAZE_HOLD_MAX_S``."""
     now_s = time.monotonic()
+    ready: list[GazeRay] = []
+    horizon = fusion.pose_horizon_ns
+    poses_coming = last_pose_s is not None and now_s - last_pose_s < GAZE_HOLD_S
+    patience_s = GAZE_HOLD_MAX_S if poses_coming else GAZE_HOLD_S
     while held:
         since_s, gaze = held[0]
-        horizon = fusion.pose_horizon_ns
         waiting = horizon is None or horizon < gaze.t_ns - POSE_LAG_NS
-        poses_coming = last_pose_s is not None and now_s - last_pose_s < GAZE_HOLD_S
-        patience_s = GAZE_HOLD_MAX_S if poses_coming else GAZE_HOLD_S
         if waiting and now_s - since_s < patience_s:
             break
         held.popleft()
-        fused = fusion.on_gaze(gaze)
+        ready.append(gaze)
+    for fused in fusion.on_gazes(ready):
         if not fused.valid:
             bus.count("gaze_invalid")
         out.append(fused)
