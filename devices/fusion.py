@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from runtime import keys
 from runtime.bus import Bus, Inbox
+from runtime.clock import wake_interval_s
 from runtime.config import robot_geometry, screen_geometry
 from runtime.geometry import (
     Array,
@@ -221,8 +222,17 @@ def main(ctx: RoleContext) -> int:
         gaze_pub = bus.publisher(keys.FUSION_GAZE)
         inbox: Inbox[RigidBodyPose | GazeRay] = bus.inbox(keys.OPTITRACK_POSE, keys.EYETRACKER_GAZE)
         bus.set_state("ready")
+        # A pass costs numpy's and zenoh's price per call whatever its size: at most one pass a
+        # wake interval (as the simulated devices wake), so a stream of single samples (NatNet's
+        # one frame a packet, at 10x) is taken in batches, not paid for sample by sample.
+        wake_s = wake_interval_s(ctx.clock.time_scale)
+        passed_s = 0.0
         while not ctx.stop.is_set():
+            rest_s = passed_s + wake_s - time.monotonic()
+            if rest_s > 0:
+                ctx.stop.wait(rest_s)
             batch = inbox.take(timeout_s=0.05 if held else 0.1, limit=TAKE_AT_ONCE)
+            passed_s = time.monotonic()
             # what one batch gives is published as one batch per stream (a backlog is worked
             # through at a fraction of the bus's per-sample cost), tips before the gaze
             tips: list[TipPosition] = []

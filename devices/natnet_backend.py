@@ -160,6 +160,13 @@ class PosePublisher:
         self._mirrored: dict[str, int] = {}
 
     def publish(self, received: ReceivedFrame) -> RigidBodyPose:
+        return self._pub.publish(self.pose(received))
+
+    def publish_many(self, received: list[ReceivedFrame]) -> list[RigidBodyPose]:
+        """The poses of frames received together, as one batch on the bus."""
+        return self._pub.publish_many([self.pose(r) for r in received])
+
+    def pose(self, received: ReceivedFrame) -> RigidBodyPose:
         frame, body, t_ns = received.frame, self._body, received.receive_t_ns
         try:
             pose = pose_from_frame(frame, body.id, body.name, t_ns, high_res_clock_hz=self._clock_hz)
@@ -172,7 +179,7 @@ class PosePublisher:
         else:
             if not pose.valid:
                 self._bus.count("body_untracked")
-        return self._pub.publish(pose)
+        return pose
 
     def mirror_counters(self, counters: dict[str, int]) -> None:
         for name, value in counters.items():
@@ -180,6 +187,10 @@ class PosePublisher:
             if delta:
                 self._bus.count(f"natnet_{name}", delta)
         self._mirrored = counters
+
+
+#: Frames already received that are published together (the bus's batch, at most 256).
+MAX_FRAMES_AT_ONCE = 64
 
 
 def stream_poses(ctx: RoleContext, bus: Bus, client: NatNetClient, body: TrackedBody) -> int:
@@ -191,7 +202,12 @@ def stream_poses(ctx: RoleContext, bus: Bus, client: NatNetClient, body: Tracked
         received = client.receive_frame(RECEIVE_TIMEOUT_S)
         publisher.mirror_counters(client.counters)
         if received is not None:
-            publisher.publish(received)
+            # with the frames already waiting (a fast replay, or a loaded machine that ran this
+            # late): one batch on the bus, no frame held back for one to come
+            frames = [received]
+            while len(frames) < MAX_FRAMES_AT_ONCE and (more := client.receive_frame(0.0)) is not None:
+                frames.append(more)
+            publisher.publish_many(frames)
             if warned:
                 log.info("NatNet frames are arriving again")
             silent_s, warned = 0.0, False
