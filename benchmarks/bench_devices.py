@@ -1,4 +1,5 @@
-"""Per-sample cost of the simulated devices' hot path: one motion-capture pose (sampled and encoded).
+"""Per-sample cost of the simulated devices' hot path: one motion-capture pose (sampled and encoded),
+and one wake's ticks sampled at once against one by one.
 
 At time scale 20 the simulated OptiTrack makes 2,400 poses per real second, so this cost decides
 whether a loaded machine keeps up. Printed beside the same path with ``np.cross`` (what it used),
@@ -51,6 +52,23 @@ def with_cross(cross: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> float:
         geometry.cross3, simulated.cross3 = saved
 
 
+def per_wake_us(ticks: int) -> tuple[float, float]:
+    """What the live OptiTrack pays for one wake of ``ticks`` ticks: all sampled at once
+    (``sample_many``, as it does) and one by one (``sample``, as it did), in µs per wake."""
+    cfg = load_config(Path(__file__).resolve().parent.parent / "configs" / "ci.yaml", [])
+    mocap = simulated.SimulatedMocap(screen_geometry(cfg), robot_geometry(cfg), seed=3)
+    track, wakes = TipTrack(), N // ticks
+    t0 = time.perf_counter()
+    for w in range(wakes):
+        mocap.sample_many(track, 1_000_000_000 + (w * ticks + np.arange(ticks, dtype=np.int64)) * 8_333_333)
+    t1 = time.perf_counter()
+    for w in range(wakes):
+        for k in range(ticks):
+            mocap.sample(track, 1_000_000_000 + (w * ticks + k) * 8_333_333)
+    t2 = time.perf_counter()
+    return (t1 - t0) / wakes * 1e6, (t2 - t1) / wakes * 1e6
+
+
 def main() -> None:
     ours, numpy_cross = [], []
     for _ in range(ROUNDS):
@@ -58,6 +76,10 @@ def main() -> None:
         numpy_cross.append(with_cross(np.cross))
     a, b = statistics.median(ours), statistics.median(numpy_cross)
     print(f"simulated mocap pose: {a:.1f} us/sample (np.cross: {b:.1f} us/sample, {b / a:.1f}x)")
+    for ticks in (1, 12, 24):  # a wake at 1x, at 20x (5 ms), at 10x (10 ms)
+        rounds = [per_wake_us(ticks) for _ in range(ROUNDS)]
+        many, one = statistics.median(r[0] for r in rounds), statistics.median(r[1] for r in rounds)
+        print(f"a wake of {ticks} ticks: {many:.0f} us at once, {one:.0f} us one by one ({one / many:.2f}x)")
 
 
 if __name__ == "__main__":
