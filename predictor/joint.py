@@ -45,15 +45,24 @@ N_RELATIVE = 5
 
 
 def visits(p: FloatArray, rate_hz: float) -> FloatArray:
-    """Per profile (n, W): entries into P > 0.5 per second of window, and the longest run (s)."""
-    on = p > 0.5
-    n, w = on.shape
-    entries = np.count_nonzero(on[:, 1:] & ~on[:, :-1], axis=1) + on[:, 0]
-    # longest run of "on": positions since the last "off", maximised
-    idx = np.arange(w)
-    last_off = np.maximum.accumulate(np.where(on, -1, idx), axis=1)
-    run = np.where(on, idx - last_off, 0).max(axis=1) if w else np.zeros(n)
-    return np.column_stack([entries * rate_hz / max(w, 1), run / rate_hz])
+    """Per profile (n, W): entries into P > 0.5 per second of window, and the longest run (s).
+
+    A run is found by its two edges in the row padded with "off" on both sides, all rows at once;
+    an entry is a run (one that opens the window counts)."""
+    n, w = p.shape
+    if w == 0 or n == 0:
+        return np.zeros((n, 2))
+    padded = np.zeros((n, w + 2), dtype=np.int8)
+    padded[:, 1:-1] = p > 0.5
+    edge = np.diff(padded, axis=1).ravel()  # +1 where a run starts, -1 just after it ends
+    starts, ends = np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)
+    row = starts // (w + 1)
+    entries = np.bincount(row, minlength=n)
+    longest = np.zeros(n)
+    if len(starts):
+        first = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+        longest[row[first]] = np.maximum.reduceat(ends - starts, first)
+    return np.column_stack([entries * rate_hz / w, longest / rate_hz])
 
 
 def base_features(X: FloatArray, action: str, window: int, rate_hz: float) -> tuple[FloatArray, FloatArray]:
@@ -107,10 +116,6 @@ class Groups:
         return np.asarray(e / np.bincount(self.inverse, weights=e, minlength=self.n_groups)[self.inverse])
 
 
-#: Rows compared at once for the ranks (each against its episode's padded row of every feature).
-RANK_CHUNK_VALUES = 1 << 22
-
-
 def relative_features(a: FloatArray, groups: Groups) -> FloatArray:
     """Per attention column of ``a`` (n, A), relative to the row's episode: share of the episode's
     total (1 / size when the total is 0), leads (1 for each of tied leaders), margin over the best
@@ -137,17 +142,31 @@ def relative_features(a: FloatArray, groups: Groups) -> FloatArray:
     n_top = (pad == first_g[:, None, :]).sum(axis=1)[inv]
     best_other = np.where(leads & (n_top == 1), second, first)
     margin = np.where(n_g > 1, a - np.where(np.isfinite(best_other), best_other, a), 0.0)
-    below = np.empty((n, n_cols))
-    ties = np.empty((n, n_cols))
-    step = max(1, RANK_CHUNK_VALUES // max(width * n_cols, 1))
-    for lo in range(0, n, step):
-        rows = slice(lo, lo + step)
-        others, real = pad[inv[rows]], occupied[inv[rows]][..., None]
-        x = a[rows, None, :]
-        below[rows] = ((others < x) & real).sum(axis=1)
-        ties[rows] = ((others == x) & real).sum(axis=1) - 1
+    below, ties = _ranks(pad, width - groups.size)
+    below, ties = below[inv, :, groups.pos], ties[inv, :, groups.pos]
     rank = np.where(n_g > 1, (below + 0.5 * ties) / np.maximum(n_g - 1, 1), 0.5)
     return np.stack([a, share, leads, margin, rank], axis=2).reshape(n, -1)
+
+
+def _ranks(pad: FloatArray, n_pad: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """For each value of ``pad`` (groups, width, columns; each group's ``n_pad`` unused places
+    -inf, the values finite): how many of its group's values in that column are below it, and how
+    many others equal it. Output (groups, columns, width). One sort per group and column: a value's
+    equals are a run of the sorted values, the run's first place counts what is below."""
+    values = np.ascontiguousarray(pad.transpose(0, 2, 1))
+    order = np.argsort(values, axis=-1, kind="stable")
+    s = np.take_along_axis(values, order, axis=-1)
+    width = s.shape[-1]
+    idx = np.arange(width)
+    differs = s[..., 1:] != s[..., :-1]
+    opens = np.concatenate([np.ones((*s.shape[:-1], 1), dtype=bool), differs], axis=-1)
+    closes = np.concatenate([differs, np.ones((*s.shape[:-1], 1), dtype=bool)], axis=-1)
+    first = np.maximum.accumulate(np.where(opens, idx, 0), axis=-1)
+    last = np.flip(np.minimum.accumulate(np.flip(np.where(closes, idx, width), axis=-1), axis=-1), axis=-1)
+    below, ties = np.empty_like(order), np.empty_like(order)
+    np.put_along_axis(below, order, first - n_pad[:, None, None], axis=-1)
+    np.put_along_axis(ties, order, last - first, axis=-1)
+    return below, ties
 
 
 class JointLogit(ClassifierMixin, BaseEstimator):
@@ -215,7 +234,8 @@ class JointLogit(ClassifierMixin, BaseEstimator):
 
     def _utility(self, X: FloatArray, g: Groups) -> FloatArray:
         Z, competing = self._design(X, g)
-        return np.where(competing, ((Z - self.mean_) / self.scale_) @ self.coef_, -np.inf)
+        w = self.coef_ / self.scale_  # the standardisation folded into the weights: one pass over Z
+        return np.where(competing, Z @ w - self.mean_ @ w, -np.inf)
 
     def predict_proba(self, X: Any, groups: Any = None) -> FloatArray:
         """(n, 2): [1 - P, P], P the candidate's softmax probability over its episode."""

@@ -10,7 +10,7 @@ import pytest
 from numpy.typing import NDArray
 from sklearn.base import clone
 
-from predictor.joint import Groups, JointLogit, relative_features
+from predictor.joint import Groups, JointLogit, relative_features, visits
 from predictor.models import FeatureParams, fit, is_joint, make_model, scores
 from predictor.persist import load_models, save_models
 from predictor.scoring import EpisodeGrid
@@ -120,3 +120,49 @@ def test_pipeline_fits_with_episodes_and_round_trips_through_skops(tmp_path: Pat
     loaded, _, _ = load_models(tmp_path)
     assert np.array_equal(scores(loaded["place"]["joint"], rows, g), before)
     assert np.array_equal(scores(loaded["pick"]["joint"], pick_rows, g), pick_before)
+
+
+def brute_relative(a: NDArray[np.float64], g: NDArray[np.int64]) -> NDArray[np.float64]:
+    """relative_features by its definition, one row and column at a time."""
+    out = np.zeros((len(a), a.shape[1], 5))
+    for i in range(len(a)):
+        mates = np.flatnonzero(g == g[i])
+        for c in range(a.shape[1]):
+            x, col = a[i, c], a[mates, c]
+            others = a[mates[mates != i], c]
+            total = col.sum()
+            share = x / total if total > 0 else 1.0 / len(mates)
+            margin = x - others.max() if len(others) else 0.0
+            rank = ((others < x).sum() + 0.5 * (others == x).sum()) / len(others) if len(others) else 0.5
+            out[i, c] = [x, share, float(x >= col.max()), margin, rank]
+    return out.reshape(len(a), -1)
+
+
+def brute_visits(p: NDArray[np.float64], rate_hz: float) -> NDArray[np.float64]:
+    """visits by its definition: walk each row."""
+    out = np.zeros((len(p), 2))
+    for i, row in enumerate(p):
+        entries, run, longest, was_on = 0, 0, 0, False
+        for v in row:
+            on = v > 0.5
+            entries += on and not was_on
+            run = run + 1 if on else 0
+            longest = max(longest, run)
+            was_on = on
+        out[i] = [entries * rate_hz / len(row), longest / rate_hz]
+    return out
+
+
+def test_relative_features_and_visits_match_their_definitions() -> None:
+    """With many ties (values from a few levels) and episodes of 1 to 24 candidates."""
+    rng = np.random.default_rng(11)
+    sizes = [1, 2, 3, 24, 7, 24, 1, 5]
+    g = np.repeat(np.arange(len(sizes)), sizes)
+    a = rng.choice([0.0, 0.25, 0.5, 1.0, 2.0], size=(len(g), 4))
+    perm = rng.permutation(len(g))  # rows of an episode need not be adjacent
+    got = relative_features(a[perm], Groups(g[perm], len(g)))
+    assert np.allclose(got, brute_relative(a[perm], g[perm]), rtol=0, atol=1e-12)
+    p = rng.choice([0.0, 0.4, 0.6, 1.0], size=(50, 31), p=[0.3, 0.2, 0.2, 0.3])
+    p[0], p[1], p[2, ::2] = 0.0, 1.0, 0.0  # never on, always on, alternating
+    assert np.allclose(visits(p, 75.0), brute_visits(p, 75.0), rtol=0, atol=1e-12)
+    assert visits(np.zeros((0, 5)), 75.0).shape == (0, 2)
