@@ -25,8 +25,11 @@ from runtime.role import SessionInfo
 from runtime.router import router_config
 from runtime.security import ClientSecurity, Credentials, client_security
 from tests.support.pki import make_pki
+from tests.support.roles import wait_for
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl CLI")
+#: A put waits for room instead of dropping (zenoh's default): every own message must arrive.
+BLOCK = zenoh.CongestionControl.BLOCK
 
 
 def secured_config(d: Path, port: int) -> SessionConfig:
@@ -94,21 +97,34 @@ def test_each_role_publishes_only_its_own_keys(bus_setup: tuple[SessionConfig, s
             assert recorder.wait_for_role("optitrack", 5.0)  # liveliness passes the access control
             scene_seen: list[tuple[str, bytes]] = []
             eyetracker.subscribe_raw(keys.all_scene, lambda k, p: scene_seen.append((k, p)))
-            time.sleep(0.2)
+            scene = keys.scene("/scene/update")
+            deadline = time.monotonic() + 10  # the eye tracker's subscription reaches the router
+            while (scene, b"probe") not in scene_seen and time.monotonic() < deadline:
+                recorder.session.put(scene, b"probe", congestion_control=BLOCK)
+                time.sleep(0.05)
+            scene_seen.clear()
             for _ in range(5):
-                optitrack.session.put(keys.data("optitrack", "pose"), b"own")
-                optitrack.session.put(keys.data("eyetracker", "gaze"), b"forged")
-                optitrack.session.put(keys.status("eyetracker"), b"forged")
-                optitrack.session.put(keys.control, b"forged")
-                eyetracker.session.put(keys.data("eyetracker", "gaze"), b"own")
-                recorder.session.put(keys.scene("/scene/update"), b"own")  # the live scene: its only
-                optitrack.session.put(keys.scene("/scene/update"), b"forged")
-            time.sleep(0.5)
+                optitrack.session.put(keys.data("optitrack", "pose"), b"own", congestion_control=BLOCK)
+                optitrack.session.put(keys.data("eyetracker", "gaze"), b"forged", congestion_control=BLOCK)
+                optitrack.session.put(keys.status("eyetracker"), b"forged", congestion_control=BLOCK)
+                optitrack.session.put(keys.control, b"forged", congestion_control=BLOCK)
+                eyetracker.session.put(keys.data("eyetracker", "gaze"), b"own", congestion_control=BLOCK)
+                recorder.session.put(scene, b"own", congestion_control=BLOCK)  # the live scene: its only
+                optitrack.session.put(scene, b"forged", congestion_control=BLOCK)
+            wait_for(
+                lambda: (
+                    received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
+                    and scene_seen.count((scene, b"own")) == 5
+                ),
+                10,
+                "every own message",
+            )
+            time.sleep(0.2)  # a forged message let through would have arrived by now
     assert received.count((keys.data("optitrack", "pose"), b"own")) == 5
     assert received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
     assert not [r for r in received if r[1] == b"forged"]
     assert any(k == keys.status("optitrack") for k, _ in received)  # its own heartbeat
-    assert scene_seen == [(keys.scene("/scene/update"), b"own")] * 5
+    assert scene_seen == [(scene, b"own")] * 5
 
 
 def test_clock_syncs_across_the_secured_bus(bus_setup: tuple[SessionConfig, str]) -> None:

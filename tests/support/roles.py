@@ -68,7 +68,9 @@ class RoleProcess:
 
     def put(self, role: str, stream: str, payload: bytes) -> None:
         """Publish raw bytes on the data key ``role/stream``, as any peer on the bus could."""
-        self.bus.session.put(self.keys.data(role, stream), payload)
+        self.bus.session.put(
+            self.keys.data(role, stream), payload, congestion_control=zenoh.CongestionControl.BLOCK
+        )
 
     def stop(self, timeout_s: float = 10) -> int:
         self.control("stop")

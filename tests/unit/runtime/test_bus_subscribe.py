@@ -17,6 +17,8 @@ from tests.support.roles import free_port, wait_for
 from tests.support.samples import sample_message
 
 KEY = "bc/bustest/optitrack/pose"
+#: The sender waits for room instead of dropping (zenoh's default for a put): every message counts.
+BLOCK = zenoh.CongestionControl.BLOCK
 
 
 @pytest.fixture
@@ -28,7 +30,9 @@ def peers() -> Iterator[tuple[zenoh.Session, Bus, list[RigidBodyPose]]]:
     with zenoh.open(zenoh_config("peer", [endpoint], [])) as sender, bus:
         received: list[RigidBodyPose] = []
         bus.subscribe_key(KEY, RigidBodyPose, received.append)
-        time.sleep(0.3)  # the subscription reaches the sender
+        probe = sender.declare_publisher(KEY)
+        wait_for(lambda: probe.matching_status.matching, 10, "the subscription to reach the sender")
+        probe.undeclare()
         yield sender, bus, received
 
 
@@ -51,9 +55,9 @@ def test_each_kind_of_bad_sample_is_counted_under_its_name(
     }
     for payloads in bad.values():
         for payload in payloads:
-            sender.put(KEY, payload)
+            sender.put(KEY, payload, congestion_control=BLOCK)
     near = msgspec.structs.replace(pose, t_ns=now + MAX_AHEAD_NS // 2)  # within the margin
-    sender.put(KEY, encode(near))
+    sender.put(KEY, encode(near), congestion_control=BLOCK)
     wait_for(lambda: received, 5, "the good sample")
     assert received == [near]
     assert {k: bus.counters[f"{k}:{KEY}"] for k in bad} == {k: len(v) for k, v in bad.items()}
@@ -65,9 +69,18 @@ def test_a_batch_reaches_the_subscribers_message_by_message(
     sender, bus, received = peers
     samples: list[bytes] = []
     raw: list[bytes] = []
-    watcher = sender.declare_subscriber(KEY, lambda s: samples.append(s.payload.to_bytes()))
+    probes: list[bytes] = []
+    # KEY/** is KEY and below it: probes on KEY/probe until one arrives show the watcher declared
+    watcher = sender.declare_subscriber(
+        f"{KEY}/**",
+        lambda s: (probes if str(s.key_expr) != KEY else samples).append(s.payload.to_bytes()),
+    )
     bus.subscribe_raw(KEY, lambda k, p: raw.append(p))
-    time.sleep(0.3)
+    deadline = time.monotonic() + 10
+    while not probes and time.monotonic() < deadline:
+        bus.session.put(f"{KEY}/probe", b"probe")
+        time.sleep(0.05)
+    assert probes, "the sender's subscription never reached the bus"
     pose = sample_message(RigidBodyPose)
     assert isinstance(pose, RigidBodyPose)
     n = MAX_BATCH + 44  # two zenoh samples
@@ -91,10 +104,11 @@ def test_a_bad_message_in_a_batch_is_rejected_alone_and_a_broken_batch_whole(
     assert isinstance(pose, RigidBodyPose)
     good = [msgspec.structs.replace(pose, seq=i) for i in range(3)]
     out_of_range = encode(msgspec.structs.replace(pose, seq=2**32))
-    sender.put(KEY, encode_batch([encode(good[0]), out_of_range, encode(good[1])]))
-    sender.put(KEY, b"[" + encode(pose) + b",{")  # not a batch: one malformed message
-    sender.put(KEY, b"[" + b",".join([encode(pose)] * (MAX_BATCH + 1)) + b"]")  # too many
-    sender.put(KEY, encode(good[2]))
+    not_a_batch = b"[" + encode(pose) + b",{"  # one malformed message
+    too_many = b"[" + b",".join([encode(pose)] * (MAX_BATCH + 1)) + b"]"
+    for payload in (encode_batch([encode(good[0]), out_of_range, encode(good[1])]), not_a_batch, too_many):
+        sender.put(KEY, payload, congestion_control=BLOCK)
+    sender.put(KEY, encode(good[2]), congestion_control=BLOCK)
     wait_for(lambda: len(received) == 3, 5, "the good samples")
     assert received == good
     assert bus.counters[f"rejected_out_of_range:{KEY}"] == 1
