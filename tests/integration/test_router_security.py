@@ -113,7 +113,8 @@ def test_each_role_publishes_only_its_own_keys(bus_setup: tuple[SessionConfig, s
                 optitrack.session.put(scene, b"forged", congestion_control=BLOCK)
             wait_for(
                 lambda: (
-                    received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
+                    received.count((keys.data("optitrack", "pose"), b"own")) == 5
+                    and received.count((keys.data("eyetracker", "gaze"), b"own")) == 5
                     and scene_seen.count((scene, b"own")) == 5
                 ),
                 10,
