@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -172,23 +173,81 @@ def _run_folds(jobs: list[_Job]) -> list[_FoldOutcome]:
     if not jobs:
         return []
     config = jobs[0][3]
-    parallel = (
-        config.n_jobs != 1 and len(jobs) > 1 and max(len(j[0].y) for j in jobs) >= config.parallel_min_rows
-    )
-    bar = stage(f"{len(jobs)} folds", len(jobs))
+    return _pool_map(_fold, jobs, config, max(len(j[0].y) for j in jobs), "folds")
+
+
+def _pool_map(
+    work: Callable[..., _FoldOutcome],
+    jobs: Sequence[tuple[Any, ...]],
+    config: EvalConfig,
+    n_rows: int,
+    what: str,
+) -> list[_FoldOutcome]:
+    """``work(*job, one_thread=...)`` for each job, in order: in one pool of worker processes when
+    there are ``config.parallel_min_rows`` candidate rows or more, in this process otherwise."""
+    parallel = config.n_jobs != 1 and len(jobs) > 1 and n_rows >= config.parallel_min_rows
+    bar = stage(f"{len(jobs)} {what}", len(jobs))
     out: list[_FoldOutcome] = []
     if not parallel:
         for job in jobs:
-            out.append(_fold(*job, one_thread=False))
+            out.append(work(*job, one_thread=False))
             bar.advance()
         return out
     workers = min(worker_count(config.n_jobs), len(jobs))
-    log.info("%d folds in %d worker processes", len(jobs), workers)
+    log.info("%d %s in %d worker processes", len(jobs), what, workers)
     pool = Parallel(n_jobs=workers, backend="loky", batch_size=1, return_as="generator")
-    for outcome in pool(delayed(_fold)(*job, one_thread=True) for job in jobs):
+    for outcome in pool(delayed(work)(*job, one_thread=True) for job in jobs):
         out.append(outcome)
         bar.advance()
     return out
+
+
+#: Parts per worker process that :func:`score_saved` splits the episodes into (more parts than
+#: workers, so that one slow part does not leave the other workers idle at the end).
+PARTS_PER_WORKER = 2
+
+
+def score_saved(rows: RowSet, models: dict[str, Any], config: EvalConfig) -> SweepResult:
+    """Fitted ``models`` scored over the sweep on every episode of ``rows``, no training: the
+    episodes split into parts of about equal rows, scored in one pool of worker processes as the
+    folds of a cross-validation are (the same numbers as in one process). The example profiles
+    come from the first part only."""
+    n_eps = len(rows.episodes)
+    n_parts = 1
+    if config.n_jobs != 1 and len(rows.y) >= config.parallel_min_rows:
+        n_parts = max(1, min(n_eps, PARTS_PER_WORKER * worker_count(config.n_jobs)))
+    per_episode = np.bincount(rows.episode, minlength=n_eps)
+    bounds = np.searchsorted(np.cumsum(per_episode), np.linspace(0, len(rows.y), n_parts + 1)[1:-1])
+    parts = [p for p in np.split(np.arange(n_eps), bounds) if len(p)]
+    jobs = [(rows, part, models, config, k == 0) for k, part in enumerate(parts)]
+    return _merge(rows, config, _pool_map(_score_part, jobs, config, len(rows.y), "parts"))
+
+
+def _score_part(
+    rows: RowSet,
+    test_eps: NDArray[np.int64],
+    models: dict[str, Any],
+    config: EvalConfig,
+    keep_examples: bool,
+    one_thread: bool,
+) -> _FoldOutcome:
+    with threadpool_limits(limits=1) if one_thread else threadpool_limits(limits=None):
+        test_rows = rows.rows_of(test_eps)
+        t0 = time.perf_counter()
+        examples: dict[int, NDArray[np.float64]] = {}
+        calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+        correct, obj = score_sweep(
+            rows,
+            test_rows,
+            models,
+            config.max_shift + 1,
+            config.seed,
+            examples if keep_examples else None,
+            calibration=calibration,
+        )
+    return _FoldOutcome(
+        test_eps, test_rows, correct, obj, examples, None, 0.0, time.perf_counter() - t0, None, calibration
+    )
 
 
 def _merge(rows: RowSet, config: EvalConfig, outcomes: list[_FoldOutcome]) -> SweepResult:

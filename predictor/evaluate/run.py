@@ -16,10 +16,9 @@ from predictor.breakdown import accuracy_curves
 from predictor.dataset import ACTIONS, Action, Dataset, Episode
 from predictor.errors import EvaluationError
 from predictor.evaluate.config import EvalConfig, SweepResult
-from predictor.evaluate.folds import Adaptation, CrossValidation, Inner, plan, run_all
+from predictor.evaluate.folds import Adaptation, CrossValidation, Inner, plan, run_all, score_saved
 from predictor.evaluate.outcome import action_report
 from predictor.evaluate.select import feature_grid
-from predictor.evaluate.sweep import score_sweep
 from predictor.models import (
     LEARNED,
     make_model,
@@ -238,20 +237,8 @@ def evaluate_saved(
             if name not in fitted and name not in LEARNED:
                 fitted[name] = make_model(name, action, config.features).fit(rows.X(0), rows.y)
         t0 = time.perf_counter()
-        result_examples: dict[int, NDArray[np.float64]] = {}
-        calibration: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-        correct, obj = score_sweep(
-            rows,
-            np.arange(len(rows.y)),
-            fitted,
-            config.max_shift + 1,
-            config.seed,
-            result_examples,
-            calibration=calibration,
-        )
-        result = SweepResult(
-            correct, obj, 0.0, time.perf_counter() - t0, result_examples, calibration=calibration
-        )
+        result = score_saved(rows, fitted, config)
+        result.score_s = time.perf_counter() - t0  # wall time (the parts' own add up across workers)
         out[action] = action_report(rows, result, config.features.rate_hz, dataset)
-        examples[action] = result_examples
+        examples[action] = result.examples
     return out, examples

@@ -15,8 +15,9 @@ from blockcopy.cli import main as cli_main
 from predictor.cli import evaluate_main, train_main
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError
-from predictor.evaluate import EvalConfig, evaluate
+from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
 from predictor.models import FeatureParams
+from predictor.persist import load_models
 from predictor.protocols import splits
 from predictor.workers import worker_count
 
@@ -187,3 +188,22 @@ def test_worker_count_follows_joblib() -> None:
     assert worker_count(-100) == 1
     with pytest.raises(EvaluationError, match="jobs 0"):
         worker_count(0)
+
+
+def test_saved_models_scored_in_worker_processes_give_the_in_process_numbers(
+    study: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    """``evaluate --model`` splits the episodes into parts for the pool, as the folds are."""
+    assert train_main([study], tmp_path / "model") == 0
+    saved, params, _ = load_models(tmp_path / "model")
+    ds = load_dataset([study])
+    serial = EvalConfig(params, max_prior_s=0.1, n_jobs=1)
+    caplog.set_level(logging.INFO, logger="predictor.evaluate")
+    one, one_examples = evaluate_saved(ds, saved, serial)
+    pooled, pooled_examples = evaluate_saved(ds, saved, replace(serial, n_jobs=2, parallel_min_rows=0))
+    assert [r.getMessage() for r in caplog.records if "worker processes" in r.getMessage()] == [
+        "4 parts in 2 worker processes"
+    ] * 2  # pick and place
+    assert without_timing({"model": pooled}) == without_timing({"model": one})
+    np.testing.assert_allclose(calibration_of({"model": pooled}), calibration_of({"model": one}), atol=1e-5)
+    assert {a: e.keys() for a, e in pooled_examples.items()} == {a: e.keys() for a, e in one_examples.items()}
