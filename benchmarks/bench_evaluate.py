@@ -4,10 +4,14 @@ Also prints where the time goes: reading a recording (our file-order reader agai
 library's, the predictor's three channels) and one kfold5 place fold on one core (each model's
 fit and its scoring over the whole sweep, and the SVM's matrix-product rate).
 
-    .venv/bin/python benchmarks/bench_evaluate.py [RECORDINGS_DIR] [--out DIR]
+    .venv/bin/python benchmarks/bench_evaluate.py [RECORDINGS_DIR] [--out DIR] [--only PART ...]
 
 Without RECORDINGS_DIR a synthetic study (tests/support/predictor_synthetic.py) is written to
-a temporary directory first (not timed).
+a temporary directory first (not timed). Parts (all by default): ``whole`` (the evaluation of
+both protocols), ``saved`` (models trained on every episode, then ``evaluate --model``: its
+wall time per episode against the cross-validation's), ``naive`` (the place SVM per window
+against the fast path), ``reading`` (one recording), ``breakdown`` (one kfold5 place fold on one
+core, per model).
 """
 
 from __future__ import annotations
@@ -140,32 +144,70 @@ def fold_breakdown(recordings: Path) -> None:
         )
 
 
-def main(recordings: Path | None, out: Path) -> int:
+PARTS = ("whole", "saved", "naive", "reading", "breakdown")
+
+
+def whole(root: Path, out: Path) -> tuple[int, float]:
+    """The whole evaluation (both protocols, every model, the gap comparison): status and seconds."""
     from predictor.cli import evaluate_main
 
+    t0 = time.perf_counter()
+    status = evaluate_main([root], out, "both", None)
+    total = time.perf_counter() - t0
+    report = json.loads((out / "report.json").read_text())
+    print(f"whole evaluation (both protocols, 301 shifts, all models, gap comparison): {total:.1f} s")
+    print("timing_s:", json.dumps(report["timing_s"]))
+    for p, by_action in report["protocols"].items():
+        for a, block in by_action.items():
+            t = block["timing_s"]
+            print(f"  {p:11s} {a:5s} fit {t['fit']:6.1f} s  score {t['score']:6.1f} s")
+    return status, total
+
+
+def saved(root: Path, out: Path) -> int:
+    """``train`` on every episode, then ``evaluate --model``, against one protocol's cross-validation
+    (kfold5, no gap comparison): wall seconds per episode of each."""
+    from predictor.cli import evaluate_main, train_main
+    from predictor.episodes import load_dataset
+
+    n_eps = sum(len(load_dataset([root]).of(a)) for a in ("pick", "place"))
+    t0 = time.perf_counter()
+    status = evaluate_main([root], out / "kfold5", "kfold5", None, compare_gaps=False)
+    cv_s = time.perf_counter() - t0
+    status |= train_main([root], out / "model")
+    t0 = time.perf_counter()
+    status |= evaluate_main([root], out / "scored", "both", out / "model")
+    model_s = time.perf_counter() - t0
+    print(
+        f"per episode ({n_eps} episodes): evaluate --model {model_s / n_eps * 1e3:.1f} ms "
+        f"({model_s:.1f} s), kfold5 cross-validation {cv_s / n_eps * 1e3:.1f} ms ({cv_s:.1f} s), "
+        f"ratio {model_s / cv_s:.2f}"
+    )
+    return status
+
+
+def main(recordings: Path | None, out: Path, only: tuple[str, ...] = PARTS) -> int:
+    status = 0
     with tempfile.TemporaryDirectory() as tmp:
         root = recordings or synthetic_study(Path(tmp) / "study")
-        t0 = time.perf_counter()
-        status = evaluate_main([root], out, "both", None)
-        total = time.perf_counter() - t0
-        report = json.loads((out / "report.json").read_text())
-        print(f"whole evaluation (both protocols, 301 shifts, all models, gap comparison): {total:.1f} s")
-        print("timing_s:", json.dumps(report["timing_s"]))
-        for p, by_action in report["protocols"].items():
-            for a, block in by_action.items():
-                t = block["timing_s"]
-                print(f"  {p:11s} {a:5s} fit {t['fit']:6.1f} s  score {t['score']:6.1f} s")
-        naive, fast = naive_vs_fast(root)
-        print(
-            f"place SVM per (episode, shift): naive {naive * 1e3:.2f} ms, fast {fast * 1e3:.3f} ms, "
-            f"speed-up {naive / fast:.0f}x"
-        )
-        ours, library = reading(root)
-        print(
-            f"read one recording (gaze, state, events; median): ours {ours:.3f} s, mcap library "
-            f"{library:.3f} s ({library / ours:.1f}x)"
-        )
-        fold_breakdown(root)
+        if "whole" in only:
+            status |= whole(root, out)[0]
+        if "saved" in only:
+            status |= saved(root, out / "saved")
+        if "naive" in only:
+            naive, fast = naive_vs_fast(root)
+            print(
+                f"place SVM per (episode, shift): naive {naive * 1e3:.2f} ms, fast {fast * 1e3:.3f} ms, "
+                f"speed-up {naive / fast:.0f}x"
+            )
+        if "reading" in only:
+            ours, library = reading(root)
+            print(
+                f"read one recording (gaze, state, events; median): ours {ours:.3f} s, mcap library "
+                f"{library:.3f} s ({library / ours:.1f}x)"
+            )
+        if "breakdown" in only:
+            fold_breakdown(root)
     return status
 
 
@@ -173,5 +215,6 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("recordings", nargs="?", type=Path)
     parser.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "bench_evaluate")
+    parser.add_argument("--only", nargs="+", choices=PARTS, default=list(PARTS), help="parts to run")
     args = parser.parse_args()
-    sys.exit(main(args.recordings, args.out))
+    sys.exit(main(args.recordings, args.out, tuple(args.only)))
