@@ -18,7 +18,7 @@ import numpy as np
 from predictor.dataset import ACTIONS, Dataset
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError, PredictorError
-from predictor.evaluate import EvalConfig, evaluate, evaluate_saved
+from predictor.evaluate import EvalConfig, evaluate, evaluate_saved, training_set
 from predictor.models import LEARNED, MODELS, FeatureParams, make_model, single_openmp
 from predictor.models import fit as fit_estimator
 from predictor.persist import library_versions, load_models, save_models
@@ -64,11 +64,13 @@ def train_main(
     gap_fill: str | None = None,
     seed: int = 0,
     n_jobs: int = -1,
+    joint_priors_s: Sequence[float] = (0.0,),
 ) -> int:
     """Fit the learned models on every episode of ``recordings`` (t_prior = 0) and save them to ``out``.
 
     ``sigma_mm``, ``gap_fill`` None: what the recordings' task rules suggest (:func:`resolve_sigma_mm`,
-    :func:`resolve_gap_fill`)."""
+    :func:`resolve_gap_fill`). ``joint_priors_s``: the joint model is trained on the windows at
+    each of these t_priors (:attr:`predictor.evaluate.EvalConfig.joint_priors_s`)."""
     try:
         unknown = [m for m in models if m not in LEARNED]
         if unknown:
@@ -77,18 +79,21 @@ def train_main(
         params = FeatureParams(
             resolve_sigma_mm(sigma_mm, dataset), window_s, rate_hz, resolve_gap_fill(gap_fill, dataset)
         )
+        config = EvalConfig(params, max(joint_priors_s, default=0.0), joint_priors_s=tuple(joint_priors_s))
         fitted: dict[str, dict[str, Any]] = {}
         bar = stage("fitting", len(ACTIONS) * len(models))
         with single_openmp():
             for action in ACTIONS:
-                rows = build_rows(dataset, action, params.window, 0)
-                fit = rows.trainable(np.arange(len(rows.y)))
+                rows = build_rows(dataset, action, params.window, config.max_shift)
+                every = np.arange(len(rows.y))
                 fitted[action] = {}
                 for m in models:
                     model = make_model(m, action, params, seed)
-                    fitted[action][m] = fit_estimator(model, rows.X(0, fit), rows.y[fit], rows.episode[fit])
+                    data = training_set(rows, every, config.joint_shifts if m == "joint" else (0,))
+                    fitted[action][m] = fit_estimator(model, *data)
                     bar.advance()
-        manifest = save_models(Path(out), fitted, params, _training_summary(dataset, recordings))
+        summary = {**_training_summary(dataset, recordings), "joint_priors_s": list(config.joint_priors_s)}
+        manifest = save_models(Path(out), fitted, params, summary)
     except (PredictorError, RecordingError, ValueError) as err:
         log.error("train: %s", err)
         return 2
@@ -116,6 +121,7 @@ def evaluate_main(
     n_jobs: int = -1,
     nested: bool = False,
     adapt: bool = False,
+    joint_priors_s: Sequence[float] = (0.0,),
 ) -> int:
     """Evaluate on ``recordings`` and write ``out``/report.json and plots.
 
@@ -126,7 +132,8 @@ def evaluate_main(
     loading and for the folds (joblib's convention, -1: one per core). ``nested``: also every
     protocol with each model's σ and gap reading chosen inside each training fold (report ``nested``).
     ``adapt``: also the adaptation mode (report ``adaptation``, see
-    :func:`predictor.evaluate.run.plan_adaptation`).
+    :func:`predictor.evaluate.run.plan_adaptation`). ``joint_priors_s``: the t_priors whose windows
+    the joint model is trained on (report ``training``).
     """
     out = Path(out)
     try:
@@ -145,6 +152,7 @@ def evaluate_main(
             n_jobs,
             nested,
             adapt,
+            tuple(joint_priors_s),
         )
         report["timing_s"]["total"] = round(time.perf_counter() - t0, 3)
     except (PredictorError, RecordingError, ValueError) as err:
@@ -177,6 +185,7 @@ def _run(
     n_jobs: int = -1,
     nested: bool = False,
     adapt: bool = False,
+    joint_priors_s: tuple[float, ...] = (0.0,),
 ) -> dict[str, Any]:
     manifest: dict[str, Any] | None = None
     saved: dict[str, dict[str, Any]] = {}
@@ -191,13 +200,15 @@ def _run(
         params = replace(
             params, sigma_mm=resolve_sigma_mm(sigma_mm, dataset), gap_fill=resolve_gap_fill(gap_fill, dataset)
         )
-    config = EvalConfig(params, max_prior_s, MODELS, seed=seed, n_jobs=n_jobs)
+    config = EvalConfig(params, max_prior_s, MODELS, seed=seed, n_jobs=n_jobs, joint_priors_s=joint_priors_s)
     report: dict[str, Any] = {
         "dataset": dataset.summary(),
         "features": params.as_kwargs(),
         "versions": library_versions(),
         "timing_s": {"load": round(load_s, 3)},
     }
+    if model is None:
+        report["training"] = {"joint_priors_s": list(config.joint_priors_s)}
     if model is not None:
         block, examples = evaluate_saved(dataset, saved, config)
         report["protocols"] = {"model": block}

@@ -45,7 +45,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from predictor.progress import reporting
 
     with reporting("train"):
-        return train_main(args.recordings, args.out, **feature_options(args))
+        return train_main(
+            args.recordings, args.out, joint_priors_s=args.joint_priors_s, **feature_options(args)
+        )
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -62,8 +64,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             compare_gaps=args.compare_gaps,
             nested=args.nested,
             adapt=args.adapt,
+            joint_priors_s=args.joint_priors_s,
             **feature_options(args),
         )
+
+
+def add_joint_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--joint-priors-s",
+        type=float,
+        nargs="+",
+        default=[0.0],
+        metavar="T",
+        help="train the joint model on the windows at these t_priors (s; default 0: at the action only)",
+    )
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -84,6 +98,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     train.add_argument("recordings", type=Path, nargs="+")
     train.add_argument("--out", type=Path, required=True, help="model directory")
     add_feature_arguments(train)
+    add_joint_arguments(train)
     train.set_defaults(func=cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="evaluate the intent models on recordings")
@@ -92,6 +107,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     evaluate.add_argument("--protocol", choices=["kfold5", "participant", "both"], default="both")
     evaluate.add_argument("--model", type=Path, help="score this saved model (no cross-validation)")
     add_feature_arguments(evaluate)
+    add_joint_arguments(evaluate)
     evaluate.add_argument("--max-prior-s", type=float, default=4.0, help="t_prior sweep up to (s)")
     evaluate.add_argument(
         "--no-gap-comparison",

@@ -7,6 +7,7 @@ Samples before the trial's first gaze sample are gaps (NaN).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,6 +70,23 @@ class RowSet:
     def trainable(self, rows: NDArray[np.int64]) -> NDArray[np.int64]:
         """``rows`` without those of episodes whose target is not a candidate."""
         return rows[self.has_target[rows]]
+
+    def at_shifts(
+        self, rows: NDArray[np.int64], shifts: Sequence[int]
+    ) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+        """``rows`` with the window at each of ``shifts``, stacked: (X, y, episode), each (episode,
+        shift) an episode of its own (``episode + k * len(episodes)`` for the k-th shift), so its
+        candidates compete only with each other. A window not scored at its shift (:meth:`scored`:
+        a place window that ends before its pick) is left out, as the sweep leaves it out."""
+        n_eps = len(self.episodes)
+        scored = self.scored(max(shifts, default=0) + 1)
+        Xs, ys, gs = [], [], []
+        for k, shift in enumerate(shifts):
+            keep = rows[scored[shift, self.episode[rows]]]
+            Xs.append(self.X(shift, keep))
+            ys.append(self.y[keep])
+            gs.append(self.episode[keep] + k * n_eps)
+        return np.vstack(Xs), np.concatenate(ys), np.concatenate(gs)
 
     def rows_of(self, episodes: NDArray[np.int64]) -> NDArray[np.int64]:
         """Row indices of the given episodes (sorted, so episodes stay contiguous)."""

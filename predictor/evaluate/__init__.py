@@ -20,7 +20,7 @@ from predictor.evaluate.config import (
 from predictor.evaluate.folds import CrossValidation, plan, run_all
 from predictor.evaluate.outcome import action_report
 from predictor.evaluate.run import Evaluation, evaluate, evaluate_saved
-from predictor.evaluate.sweep import fit_models, score_sweep
+from predictor.evaluate.sweep import fit_models, score_sweep, training_set
 from predictor.models import LEARNED
 
 __all__ = [
@@ -39,4 +39,5 @@ __all__ = [
     "plan",
     "run_all",
     "score_sweep",
+    "training_set",
 ]

@@ -43,6 +43,9 @@ class EvalConfig:
     #: Non-empty: each model's feature parameters are chosen from these inside each training fold
     #: (:mod:`predictor.evaluate.select`); empty: every model uses ``features``.
     feature_grid: tuple[FeatureParams, ...] = ()
+    #: The t_priors (s) whose windows the joint model is trained on (:meth:`RowSet.at_shifts`);
+    #: ``(0.0,)``: at the action only, as every other model and the paper's SVM.
+    joint_priors_s: tuple[float, ...] = (0.0,)
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.models if m not in MODELS]
@@ -50,12 +53,22 @@ class EvalConfig:
             raise EvaluationError(f"unknown models {unknown}, expected some of {list(MODELS)}")
         if not 0 <= self.max_prior_s <= 60:
             raise EvaluationError(f"max_prior_s {self.max_prior_s!r}, expected 0..60")
+        if not self.joint_priors_s or not all(0 <= p <= self.max_prior_s for p in self.joint_priors_s):
+            raise EvaluationError(
+                f"joint_priors_s {list(self.joint_priors_s)}, "
+                f"expected one or more t_priors in 0..{self.max_prior_s}"
+            )
         if self.parallel_min_rows < 0:
             raise EvaluationError(f"parallel_min_rows {self.parallel_min_rows!r}, expected >= 0")
 
     @property
     def max_shift(self) -> int:
         return round(self.max_prior_s * self.features.rate_hz)
+
+    @property
+    def joint_shifts(self) -> tuple[int, ...]:
+        """:attr:`joint_priors_s` in samples, each once, in order."""
+        return tuple(dict.fromkeys(round(p * self.features.rate_hz) for p in self.joint_priors_s))
 
 
 @dataclass

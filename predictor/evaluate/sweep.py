@@ -25,23 +25,46 @@ def fit_models(
 ) -> dict[str, Any]:
     """Every configured model fitted on the t_prior = 0 windows of ``train_rows`` (those of
     episodes with a target among their candidates: :meth:`RowSet.trainable`), with its ``params``
-    (default: ``config.features`` for all). ``adapt_rows`` (the adaptation mode: the new
-    participant's first trial) are added ``copies`` times, each copy its own episodes, so that
-    they weigh as much as ``copies`` times their number of other people's episodes."""
-    train_rows = rows.trainable(train_rows)
-    X, y, groups = rows.X(0, train_rows), rows.y[train_rows], rows.episode[train_rows]
-    if adapt_rows is not None and copies > 0 and len(adapt_rows):
-        extra = rows.trainable(adapt_rows)
-        n = len(rows.episodes)
-        X = np.vstack([X, *[rows.X(0, extra)] * copies])
-        y = np.concatenate([y, *[rows.y[extra]] * copies])
-        groups = np.concatenate([groups, *[rows.episode[extra] + (k + 1) * n for k in range(copies)]])
+    (default: ``config.features`` for all); the joint model on the windows at each of
+    ``config.joint_priors_s``. ``adapt_rows`` (the adaptation mode: the new participant's first
+    trial) are added ``copies`` times, each copy its own episodes, so that they weigh as much as
+    ``copies`` times their number of other people's episodes."""
     chosen = params or {}
+    at_action: tuple[int, ...] = (0,)
+    sets = {at_action: training_set(rows, train_rows, at_action, adapt_rows, copies)}
+    if "joint" in config.models and config.joint_shifts not in sets:
+        sets[config.joint_shifts] = training_set(rows, train_rows, config.joint_shifts, adapt_rows, copies)
     with single_openmp():
         return {
-            name: fit_model(name, action, chosen.get(name, config.features), X, y, groups, config.seed)
+            name: fit_model(
+                name,
+                action,
+                chosen.get(name, config.features),
+                *sets[config.joint_shifts if name == "joint" else at_action],
+                config.seed,
+            )
             for name in config.models
         }
+
+
+def training_set(
+    rows: RowSet,
+    train_rows: NDArray[np.int64],
+    shifts: tuple[int, ...],
+    adapt_rows: NDArray[np.int64] | None = None,
+    copies: int = 0,
+) -> tuple[NDArray[np.float32], NDArray[np.int64], NDArray[np.int64]]:
+    """(X, y, episode) to fit on: the trainable ``train_rows`` at each of ``shifts``
+    (:meth:`RowSet.at_shifts`), and ``copies`` copies of the trainable ``adapt_rows``, each copy
+    its own episodes."""
+    X, y, groups = rows.at_shifts(rows.trainable(train_rows), shifts)
+    if adapt_rows is not None and copies > 0 and len(adapt_rows):
+        Xa, ya, ga = rows.at_shifts(rows.trainable(adapt_rows), shifts)
+        span = len(rows.episodes) * len(shifts)
+        X = np.vstack([X, *[Xa] * copies])
+        y = np.concatenate([y, *[ya] * copies])
+        groups = np.concatenate([groups, *[ga + (k + 1) * span for k in range(copies)]])
+    return X, y, groups
 
 
 def score_sweep(
