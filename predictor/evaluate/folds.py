@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -211,7 +211,9 @@ def score_saved(rows: RowSet, models: dict[str, Any], config: EvalConfig) -> Swe
     """Fitted ``models`` scored over the sweep on every episode of ``rows``, no training: the
     episodes split into parts of about equal rows, scored in one pool of worker processes as the
     folds of a cross-validation are (the same numbers as in one process). The example profiles
-    come from the first part only."""
+    come from the first part only. Only the models given are reported (a model directory may hold
+    some of the learned ones)."""
+    config = replace(config, models=tuple(m for m in config.models if m in models))
     n_eps = len(rows.episodes)
     n_parts = 1
     if config.n_jobs != 1 and len(rows.y) >= config.parallel_min_rows:

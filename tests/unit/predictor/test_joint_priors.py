@@ -13,7 +13,7 @@ from predictor.cli import evaluate_main, train_main
 from predictor.episodes import load_dataset
 from predictor.errors import EvaluationError
 from predictor.evaluate import EvalConfig, fit_models
-from predictor.models import FeatureParams
+from predictor.models import BASELINES, FeatureParams
 from predictor.rows import build_rows
 
 
@@ -65,3 +65,7 @@ def test_the_report_and_the_model_record_the_priors(study: Path, tmp_path: Path)
     assert train_main([study], tmp_path / "m", models=("joint",), joint_priors_s=(0, 0.5)) == 0
     manifest = json.loads(next((tmp_path / "m").glob("*.json")).read_text())
     assert manifest["training"]["joint_priors_s"] == [0, 0.5]
+    assert evaluate_main([study], tmp_path / "s", model=tmp_path / "m", max_prior_s=0.1) == 0
+    scored = json.loads((tmp_path / "s" / "report.json").read_text())["protocols"]["model"]["place"]
+    assert set(scored["accuracy"]) == {"joint", *BASELINES}, "only the models the directory holds"
+    assert scored["accuracy"]["joint"][0] > 0
