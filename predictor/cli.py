@@ -86,10 +86,11 @@ def train_main(
             for action in ACTIONS:
                 rows = build_rows(dataset, action, params.window, config.max_shift)
                 every = np.arange(len(rows.y))
+                sets = {shifts: training_set(rows, every, shifts) for shifts in {(0,), config.joint_shifts}}
                 fitted[action] = {}
                 for m in models:
                     model = make_model(m, action, params, seed)
-                    data = training_set(rows, every, config.joint_shifts if m == "joint" else (0,))
+                    data = sets[config.joint_shifts if m == "joint" else (0,)]
                     fitted[action][m] = fit_estimator(model, *data)
                     bar.advance()
         summary = {**_training_summary(dataset, recordings), "joint_priors_s": list(config.joint_priors_s)}
@@ -207,13 +208,12 @@ def _run(
         "versions": library_versions(),
         "timing_s": {"load": round(load_s, 3)},
     }
-    if model is None:
-        report["training"] = {"joint_priors_s": list(config.joint_priors_s)}
     if model is not None:
         block, examples = evaluate_saved(dataset, saved, config)
         report["protocols"] = {"model": block}
         report["model"] = {"path": str(model), "training": (manifest or {}).get("training")}
     else:
+        report["training"] = {"joint_priors_s": list(config.joint_priors_s)}
         gaps = GAP_FILLS if compare_gaps else ()
         evaluation = evaluate(dataset, protocols, config, gaps, nested=nested, adapt=adapt)
         report["protocols"] = evaluation.protocols
