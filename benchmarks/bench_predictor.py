@@ -10,7 +10,7 @@ time, and prints from its recording:
 - the fraction of gaze samples that got a prediction, and the online/offline agreement.
 
     .venv/bin/python benchmarks/bench_predictor.py [--seconds 60] [--time-scale 1] [--model DIR]
-        [--scorer svm|boost|joint]
+        [--scorer joint|svm|boost]
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def main() -> int:
     parser.add_argument("--time-scale", type=float, default=1.0)
     parser.add_argument("--model", type=Path)
     parser.add_argument(
-        "--scorer", choices=("svm", "boost", "joint"), default="svm", help="the model that scores live"
+        "--scorer", choices=("svm", "boost", "joint"), default="joint", help="the model that scores live"
     )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:

@@ -26,7 +26,14 @@ AUTO_SEED = 20190
 
 
 def cache_key(config: SessionConfig) -> str:
-    shape = {"version": __version__, "screen": to_plain(config.screen), "game": to_plain(config.game)}
+    from predictor.persist import FORMAT_VERSION  # a model of another format is trained anew
+
+    shape = {
+        "version": __version__,
+        "format": str(FORMAT_VERSION),
+        "screen": to_plain(config.screen),
+        "game": to_plain(config.game),
+    }
     if config.roles.predictor is not None and config.roles.predictor.scorer != "svm":
         shape["scorer"] = config.roles.predictor.scorer
     shape["game"].pop("show_prediction", None)

@@ -33,11 +33,18 @@ class Agreement:
         return self.agree / self.samples if self.samples else float("nan")
 
 
-def offline_agreement(recording: Path, model_dir: Path, model: str = "svm") -> Agreement:
+def offline_agreement(recording: Path, model_dir: Path, model: str | None = None) -> Agreement:
+    """``model``: the saved model to score with; by default the one the intents name (the live
+    scorer), ``svm`` for a recording whose intents name none."""
     models, params, _ = load_models(model_dir)
+    intents = [r.message for r in read_messages(recording) if isinstance(r.message, IntentPrediction)]
+    if model is None:
+        named = {i.model for i in intents if i.model}
+        if len(named) > 1:
+            raise ValueError(f"{recording}: the intents name several models {sorted(named)}; pass model=")
+        model = named.pop() if named else "svm"
     scorers = {a: OnlineScorer.from_models(models, params, a, model) for a in ("pick", "place")}
     series, streams = load_trial(recording, params.rate_hz)
-    intents = [r.message for r in read_messages(recording) if isinstance(r.message, IntentPrediction)]
     states: list[GameState] = streams.states
     state_t = np.array([s.t_ns for s in states], dtype=np.int64)
     rules, w = BlockCopyRules(), params.window

@@ -12,23 +12,40 @@ from typing import Protocol
 
 from runtime.messages import GameObject, GameState
 
+#: A task step rank of a task without an order of steps (the block-copy game: any order).
+NO_ORDER = -1
+
 
 @dataclass(frozen=True)
 class PickContext:
-    """The candidates of a pick and, per candidate, the cells its piece could go to (open, same type)."""
+    """The candidates of a pick and, per candidate, the cells its piece could go to (open, same type).
+
+    For a task with an order of steps (GAIPAT's instructions), per candidate: ``step_rank``, how many
+    open steps come before the first open step that names it (0: the next step's block), and
+    ``type_rank``, the same for the first open step that needs a block of its type (blocks of one
+    type are interchangeable). Empty: the task has no order (:data:`NO_ORDER` in the rows)."""
 
     candidates: tuple[str, ...]
     partners: tuple[tuple[str, ...], ...]
+    step_rank: tuple[int, ...] = ()
+    type_rank: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
 class PlaceContext:
     """The candidates of a place and, per candidate, whether it matches the held piece's type and
-    whether it is already complete."""
+    whether it is already complete.
+
+    For a task with an order of steps, per candidate: ``step_rank``, how many open steps come before
+    the step whose destination it is, and ``type_rank``, the same counting only the open steps whose
+    destination takes the held block's type (0: where the next step of that type goes). Empty: the
+    task has no order."""
 
     candidates: tuple[str, ...]
     matches: tuple[bool, ...]
     complete: tuple[bool, ...]
+    step_rank: tuple[int, ...] = ()
+    type_rank: tuple[int, ...] = ()
 
 
 class Rules(Protocol):

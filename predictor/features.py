@@ -2,9 +2,13 @@
 
 Rows: one row per candidate object of an episode, built by :mod:`predictor.rows`:
 
-- a pick row is ``[d_self (W), d_partner_1 (W), ..., d_partner_K (W), n_partners]``: the gaze distance
-  window of the stock piece and of each open pattern cell of its type (NaN-padded to ``K``);
-- a place row is ``[d_self (W), matches_held_type, complete]``.
+- a pick row is ``[d_self (W), d_partner_1 (W), ..., d_partner_K (W), n_partners, step_rank,
+  type_rank]``: the gaze distance window of the stock piece and of each open pattern cell of its
+  type (NaN-padded to ``K``), then its context;
+- a place row is ``[d_self (W), matches_held_type, complete, step_rank, type_rank]``.
+
+The ranks are the task's order of steps (:class:`~predictor.candidates.PickContext`), -1 for a task
+without one. The paper's models never see them; the joint model does.
 
 ``W`` = ``round(window_s * rate_hz)`` samples ending at the newest sample; distances in mm, NaN in
 gaps. The transformers turn distances into the visual attention profile (VAP)
@@ -13,6 +17,9 @@ gaps. The transformers turn distances into the visual attention profile (VAP)
 
 - pick: ``[VAP of the piece (W), VAP of its matching open cell with the most attention (W)]``;
 - place: ``[VAP of the cell (W), matches, complete]``.
+
+With ``context`` (:class:`PickProfile`) or ``order`` (:class:`PlaceProfile`) the transformers
+append the row's other context columns, for the joint model.
 """
 
 from __future__ import annotations
@@ -24,8 +31,11 @@ from sklearn.base import BaseEstimator, TransformerMixin
 
 from predictor.series import GAP_FILLERS, FloatArray, vap
 
-PICK_EXTRA = 1
-PLACE_EXTRA = 2
+#: Context columns at the end of a row (see above).
+PICK_EXTRA = 3
+PLACE_EXTRA = 4
+#: Of those, the columns the paper's place models see: matches, complete.
+PLACE_PAPER = 2
 
 
 class _WindowTransformer(TransformerMixin, BaseEstimator):
@@ -59,16 +69,17 @@ class _WindowTransformer(TransformerMixin, BaseEstimator):
 
 
 def split_pick(X: FloatArray, window: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Pick rows into (self (n, W), partners (n, K, W), n_partners (n,))."""
+    """Pick rows into (self (n, W), partners (n, K, W), context (n, PICK_EXTRA): n_partners, step_rank,
+    type_rank)."""
     n, width = X.shape
     k, rest = divmod(width - PICK_EXTRA, window)
     if rest or k < 1:
         raise ValueError(f"pick rows of width {width}, expected (1 + K) * {window} + {PICK_EXTRA}")
-    return X[:, :window], X[:, window : k * window].reshape(n, k - 1, window), X[:, -1]
+    return X[:, :window], X[:, window : k * window].reshape(n, k - 1, window), X[:, k * window :]
 
 
 def split_place(X: FloatArray, window: int) -> tuple[FloatArray, FloatArray]:
-    """Place rows into (self (n, W), context (n, 2): matches, complete)."""
+    """Place rows into (self (n, W), context (n, PLACE_EXTRA): matches, complete, step_rank, type_rank)."""
     if X.shape[1] != window + PLACE_EXTRA:
         raise ValueError(f"place rows of width {X.shape[1]}, expected {window} + {PLACE_EXTRA}")
     return X[:, :window], X[:, window:]
@@ -84,7 +95,7 @@ def best_partner(partners_vap: FloatArray) -> FloatArray:
 
 class PickProfile(_WindowTransformer):
     """Pick rows to ``[VAP piece, VAP best matching open cell]`` (2 W features, the paper's);
-    ``context``: and the number of open matching cells after them (2 W + 1, for the joint model)."""
+    ``context``: and the row's context columns after them (2 W + PICK_EXTRA, for the joint model)."""
 
     def __init__(
         self,
@@ -98,14 +109,26 @@ class PickProfile(_WindowTransformer):
         self.context = context
 
     def transform(self, X: Any) -> FloatArray:
-        own, partners, n_partners = split_pick(np.asarray(X, dtype=np.float32), self.window)
+        own, partners, ctx = split_pick(np.asarray(X, dtype=np.float32), self.window)
         out = [self.profile(own), best_partner(self.profile(partners))]
-        return np.hstack([*out, n_partners[:, None]] if self.context else out)
+        return np.hstack([*out, ctx] if self.context else out)
 
 
 class PlaceProfile(_WindowTransformer):
-    """Place rows to ``[VAP cell, matches, complete]`` (W + 2 features)."""
+    """Place rows to ``[VAP cell, matches, complete]`` (W + 2 features, the paper's); ``order``: with
+    the task's step ranks after them (W + PLACE_EXTRA, for the joint model)."""
+
+    def __init__(
+        self,
+        sigma_mm: float = 60.0,
+        window_s: float = 4.0,
+        rate_hz: float = 75.0,
+        gap_fill: str = "hold",
+        order: bool = False,
+    ) -> None:
+        super().__init__(sigma_mm, window_s, rate_hz, gap_fill)
+        self.order = order
 
     def transform(self, X: Any) -> FloatArray:
         own, ctx = split_place(np.asarray(X, dtype=np.float32), self.window)
-        return np.hstack([self.profile(own), ctx])
+        return np.hstack([self.profile(own), ctx if self.order else ctx[:, :PLACE_PAPER]])

@@ -13,6 +13,11 @@ and the recording's metadata ``steps`` (``[{"step", "block", "cell", "level"}, .
   not above an open destination (the lowest open cell of each stack). Destinations of one stack
   share x and y, so a gaze-only model could not tell them apart, and only the lowest can be built
   on. ``matches`` = the held block's type; ``complete`` is then always false.
+- **the order of steps**: the instructions show one step at a time, so each candidate also carries
+  its rank among the open steps (:class:`~predictor.candidates.PickContext`): for a pick, how many
+  open steps come before the first one naming the block, and before the first one needing its
+  type; for a place, before the step whose destination it is, and before it among the open steps
+  of the held block's type. The joint model and the ``next_step`` baseline read them.
 
 ``vap_sigma_mm`` and ``gap_fill`` are the feature parameters suited to this table (docs/gaipat.md):
 σ about one block, and a gap read as no attention (68 % of the table's samples have no gaze,
@@ -41,7 +46,7 @@ OVERLAP_MARGIN_MM = 5.0
 class GaipatRules:
     """Figure-aware candidate sets for one GAIPAT recording (its figure's steps)."""
 
-    #: step id -> (the step's block id, its destination id, the destination's level)
+    #: (the step's block id, its destination id, the destination's level), in the instructions' order
     steps: tuple[tuple[str, str, int], ...]
     vap_sigma_mm: float = GAIPAT_SIGMA_MM
     #: A gap on the table's tracker is mostly gaze elsewhere (the instruction screen, which the
@@ -57,7 +62,7 @@ class GaipatRules:
     def from_metadata(cls, meta: Mapping[str, str]) -> GaipatRules:
         """The rules of a recording whose ``blockcopy.session`` metadata has ``steps``."""
         try:
-            steps = json.loads(meta["steps"])
+            steps = sorted(json.loads(meta["steps"]), key=lambda s: int(s["step"]))
             return cls(tuple((f"block/{int(s['block'])}", str(s["cell"]), int(s["level"])) for s in steps))
         except (KeyError, TypeError, ValueError) as err:
             raise DatasetError(
@@ -75,20 +80,37 @@ class GaipatRules:
             if not any(level.get(o.id, 0) < level.get(c.id, 0) and _overlap(o, c) for o in open_cells)
         ]
 
-    def pick(self, state: GameState) -> PickContext:
+    def open_steps(self, state: GameState) -> list[tuple[str, GameObject]]:
+        """(block id, destination) of every step whose destination is not complete, in the
+        instructions' order."""
         objects = {o.id: o for o in state.objects}
-        needed = {b for b, cell, _ in self.steps if cell in objects and not objects[cell].complete}
+        return [(b, objects[c]) for b, c, _ in self.steps if c in objects and not objects[c].complete]
+
+    def pick(self, state: GameState) -> PickContext:
+        open_steps = self.open_steps(state)
+        needed = {b for b, _ in open_steps}
         stock = [o for o in state.objects if o.kind == "stock" and o.present and o.id in needed]
         cells = self.buildable(state)
         partners = tuple(tuple(c.id for c in cells if c.block_type == s.block_type) for s in stock)
-        return PickContext(tuple(s.id for s in stock), partners)
+        blocks = [b for b, _ in open_steps]
+        types = [cell.block_type for _, cell in open_steps]
+        return PickContext(
+            tuple(s.id for s in stock),
+            partners,
+            tuple(blocks.index(s.id) for s in stock),
+            tuple(types.index(s.block_type) if s.block_type in types else len(types) for s in stock),
+        )
 
     def place(self, state: GameState, held_type: int) -> PlaceContext:
         cells = self.buildable(state)
+        destinations = [cell.id for _, cell in self.open_steps(state)]
+        of_type = [cell.id for _, cell in self.open_steps(state) if cell.block_type == held_type]
         return PlaceContext(
             tuple(c.id for c in cells),
             tuple(c.block_type == held_type for c in cells),
             tuple(c.complete for c in cells),
+            tuple(destinations.index(c.id) if c.id in destinations else len(destinations) for c in cells),
+            tuple(of_type.index(c.id) if c.id in of_type else len(of_type) for c in cells),
         )
 
     def pick_is_low_chance(self, context: PickContext) -> bool:

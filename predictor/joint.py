@@ -8,7 +8,9 @@ the candidates of one episode compete inside the model:
   sample, time on and since the object), the number of visits (entries into P > 0.5) and the
   longest visit; for a pick, the same of its best matching open cell (the paper's A2 link); and
   the task's context: for a pick whether a matching cell is open and how many, for a place whether
-  the cell matches the held piece and whether it is complete.
+  the cell matches the held piece and whether it is complete; for a task with an order of steps
+  (GAIPAT's instructions), how many open steps come before the candidate's (its block, its type,
+  its destination; :func:`order_features`), read like attention, relative to the others.
 - Each attention feature is then read relative to the episode's other candidates
   (:func:`relative_features`): its share of the episode's total, whether it leads, its margin over
   the best other candidate, and its rank; once among all candidates and once among those that can
@@ -65,22 +67,39 @@ def visits(p: FloatArray, rate_hz: float) -> FloatArray:
     return np.column_stack([entries * rate_hz / w, longest / rate_hz])
 
 
+def order_features(ranks: FloatArray) -> FloatArray:
+    """Per rank column (a task step rank, :class:`~predictor.candidates.PickContext`): 1 / (1 + rank),
+    1 for the next step's candidate; 0 for a task without an order (rank -1). Read as attention is
+    (relative to the other candidates: whether it leads, by how much, its rank)."""
+    return np.where(ranks >= 0, 1.0 / (1.0 + np.maximum(ranks, 0)), 0.0)
+
+
 def base_features(X: FloatArray, action: str, window: int, rate_hz: float) -> tuple[FloatArray, FloatArray]:
     """(attention features (n, A), context features (n, C)) of the profile rows ``X``: a pick row is
-    ``[VAP piece, VAP best cell, n_partners]``, a place row ``[VAP cell, matches, complete]``. The
-    last context column is whether the candidate can be chosen (:func:`predictor.models.valid_candidates`)."""
+    ``[VAP piece, VAP best cell, n_partners, step_rank, type_rank]``, a place row ``[VAP cell,
+    matches, complete, step_rank, type_rank]`` (rows without the ranks are read as a task without
+    an order). The attention features end with the task order's (:func:`order_features`). The last
+    context column is whether the candidate can be chosen (:func:`predictor.models.valid_candidates`)."""
     X = np.asarray(X, dtype=np.float32)
     own = X[:, :window]
     parts = [summarise(own, rate_hz), visits(own, rate_hz)]
     if action == "pick":
         cell = X[:, window : 2 * window]
         parts += [summarise(cell, rate_hz), visits(cell, rate_hz)]
-        n_partners = X[:, -PICK_EXTRA].astype(np.float64)
+        extra = X[:, 2 * window :].astype(np.float64)
+        n_partners, ranks = extra[:, 0], _ranks_of(extra[:, 1:], PICK_EXTRA - 1)
         context = np.column_stack([np.log1p(n_partners), n_partners > 0])
     else:
-        matches, complete = X[:, -PLACE_EXTRA].astype(np.float64), X[:, -1].astype(np.float64)
+        extra = X[:, window:].astype(np.float64)
+        matches, complete, ranks = extra[:, 0], extra[:, 1], _ranks_of(extra[:, 2:], PLACE_EXTRA - 2)
         context = np.column_stack([matches, complete, (matches > 0) & (complete == 0)])
+    parts.append(order_features(ranks))
     return np.hstack(parts).astype(np.float64), context.astype(np.float64)
+
+
+def _ranks_of(columns: FloatArray, n: int) -> FloatArray:
+    """The ``n`` rank columns of a row's context, -1 (no order) where the rows carry none."""
+    return columns if columns.shape[1] == n else np.full((len(columns), n), -1.0)
 
 
 class Groups:

@@ -43,7 +43,7 @@ from predictor.series import FloatArray, fill_hold, vap
 from predictor.summary import ProfileSummary
 
 LEARNED = ("svm", "boost", "joint")
-BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
+BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid", "next_step")
 MODELS = (*LEARNED, *BASELINES)
 
 
@@ -140,6 +140,25 @@ class Dwell(_Baseline):
         return vap(own, self.sigma_mm).sum(axis=1)
 
 
+class NextStep(_Baseline):
+    """No gaze: the task's order of steps alone. Score = minus the candidate's step rank (a pick:
+    the block the next open step names; a place: the destination of the next open step of the held
+    block's type), among the candidates that can be chosen. A task without an order (rank -1
+    everywhere) ties every candidate: chance."""
+
+    def decision_function(self, X: Any) -> FloatArray:
+        X = np.asarray(X)
+        return restrict(
+            self.static(X[:, -PICK_EXTRA:] if self.action == "pick" else X[:, -PLACE_EXTRA:]),
+            valid_candidates(X, self.action),
+        )
+
+    def static(self, extra: FloatArray) -> FloatArray:
+        """The score from a row's context columns (:mod:`predictor.features`)."""
+        rank = extra[:, 1] if self.action == "pick" else extra[:, 3]
+        return np.where(rank >= 0, -rank, 0.0).astype(np.float64)
+
+
 def single_openmp() -> threadpool_limits:
     """Histogram gradient boosting parallelises with OpenMP; on the small arrays of one fold or one
     batch of windows, on a shared 2-core machine, its threads cost up to ~100x more than they
@@ -168,7 +187,7 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
         )
         return Pipeline([("features", features), ("summary", summary), ("boost", gb)])
     if name == "joint":
-        features = PickProfile(**kw, context=True) if action == "pick" else PlaceProfile(**kw)
+        features = PickProfile(**kw, context=True) if action == "pick" else PlaceProfile(**kw, order=True)
         joint = JointLogit(action=action, window_s=params.window_s, rate_hz=params.rate_hz)
         return Pipeline([("features", features), ("joint", joint)])
     base = {k: kw[k] for k in ("sigma_mm", "window_s", "rate_hz")}
@@ -176,6 +195,8 @@ def make_model(name: str, action: Action, params: FeatureParams, random_state: i
         return NearestGaze(action=action, valid_only=name == "nearest_valid", **base)
     if name in ("dwell", "dwell_valid"):
         return Dwell(action=action, valid_only=name == "dwell_valid", **base)
+    if name == "next_step":
+        return NextStep(action=action, valid_only=True, **base)
     raise EvaluationError(f"unknown model {name!r}, expected one of {list(MODELS)}")
 
 

@@ -28,7 +28,8 @@ from predictor.models import FeatureParams
 from predictor.series import GAP_FILLS
 
 FORMAT = "blockcopy.intent-model"
-FORMAT_VERSION = 1
+#: 2: rows carry the task's step ranks (a pick's context is 3 columns, a place's 4).
+FORMAT_VERSION = 2
 MANIFEST = "manifest.json"
 #: Bytes a manifest may have (ours have about 2 kB).
 MAX_MANIFEST_BYTES = 1 << 20
@@ -109,6 +110,7 @@ def read_manifest(model_dir: Path) -> dict[str, Any]:
     if manifest.get("format_version") != FORMAT_VERSION:
         raise ModelFileError(
             f"{path}: format_version {_show(manifest.get('format_version'))}, expected {FORMAT_VERSION}"
+            " (a model saved by another version: train it again with blockcopy train)"
         )
     _check_versions(path, _mapping(path, manifest, "versions"))
     files = _mapping(path, manifest, "files")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from predictor.candidates import PickContext, PlaceContext
+from predictor.candidates import NO_ORDER, PickContext, PlaceContext
 from predictor.dataset import Action, Dataset, Episode, TrialSeries
 from predictor.series import FloatArray
 
@@ -101,12 +101,15 @@ def row_layout(
     context: PickContext | PlaceContext, i: int, n_partners: int
 ) -> tuple[list[str | None], list[float]]:
     """Candidate ``i``'s row: the objects whose distance windows it holds (``None``: padding), and its
-    context columns. The one definition of a row, used offline and online."""
+    context columns (:mod:`predictor.features`: a pick's ``n_partners, step_rank, type_rank``, a
+    place's ``matches, complete, step_rank, type_rank``; a rank is :data:`NO_ORDER` for a task
+    without an order of steps). The one definition of a row, used offline and online."""
+    order = [float(r[i]) if r else float(NO_ORDER) for r in (context.step_rank, context.type_rank)]
     if isinstance(context, PickContext):
         partners: list[str | None] = list(context.partners[i])
         ids = [context.candidates[i], *partners, *[None] * (n_partners - len(partners))]
-        return ids, [float(len(partners))]
-    return [context.candidates[i]], [float(context.matches[i]), float(context.complete[i])]
+        return ids, [float(len(partners)), *order]
+    return [context.candidates[i]], [float(context.matches[i]), float(context.complete[i]), *order]
 
 
 def _cut(trial: TrialSeries, columns: list[int | None], end: int, length: int) -> NDArray[np.float32]:

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from predictor.features import PickProfile, PlaceProfile, best_partner
-from predictor.models import Dwell, NearestGaze, restrict
+from predictor.features import PLACE_PAPER, PickProfile, PlaceProfile, best_partner
+from predictor.models import Dwell, NearestGaze, NextStep, restrict
 from predictor.rows import RowSet
 from predictor.series import GAP_FILLERS, FloatArray, fill_hold, vap
 
@@ -44,6 +44,9 @@ class ProfileSweep:
     window: int
     #: A pick profile's ``context`` (:class:`~predictor.features.PickProfile`): append the extra columns.
     context: bool = False
+    #: A place profile's ``order`` (:class:`~predictor.features.PlaceProfile`): append all extra
+    #: columns, not only the paper's two.
+    order: bool = False
 
     @classmethod
     def of(cls, rows: RowSet, test_rows: NDArray[np.int64], features: Any) -> ProfileSweep | None:
@@ -57,7 +60,8 @@ class ProfileSweep:
         first_valid = _first_valid(seg) if features.gap_fill == "hold" else None
         extra = rows.extra[test_rows].astype(np.float32)
         context = bool(getattr(features, "context", False))
-        return cls(rows.action, profile, first_valid, extra, rows.window, context)
+        order = bool(getattr(features, "order", False))
+        return cls(rows.action, profile, first_valid, extra, rows.window, context, order)
 
     def at(self, shift: int) -> FloatArray:
         """The features step's output for the windows ending ``shift`` samples before the action."""
@@ -69,7 +73,7 @@ class ProfileSweep:
         if self.action == "pick":
             out = [p[:, 0], best_partner(p[:, 1:])]
             return np.hstack([*out, self.extra] if self.context else out)
-        return np.hstack([p[:, 0], self.extra])
+        return np.hstack([p[:, 0], self.extra if self.order else self.extra[:, :PLACE_PAPER]])
 
 
 def _first_valid(seg: NDArray[np.float32]) -> NDArray[np.int32]:
@@ -89,13 +93,20 @@ class BaselineSweep:
     window: int
     #: The candidates that compete, for a ``valid_only`` baseline (None: all).
     valid: NDArray[np.bool_] | None = None
+    #: A score that does not depend on the window (:class:`~predictor.models.NextStep`).
+    static: FloatArray | None = None
 
     @classmethod
     def of(cls, rows: RowSet, test_rows: NDArray[np.int64], model: Any) -> BaselineSweep | None:
-        if not isinstance(model, NearestGaze | Dwell) or round(model.window_s * model.rate_hz) != rows.window:
+        if not isinstance(model, NearestGaze | Dwell | NextStep):
             return None
-        own = rows.segments[test_rows, 0]
+        if round(model.window_s * model.rate_hz) != rows.window:
+            return None
         valid = rows.valid[test_rows] if model.valid_only else None
+        if isinstance(model, NextStep):
+            none = np.zeros((len(test_rows), 0), dtype=np.float32)
+            return cls(none, None, rows.window, valid, model.static(rows.extra[test_rows]))
+        own = rows.segments[test_rows, 0]
         if isinstance(model, Dwell):
             return cls(vap(own.astype(np.float32), model.sigma_mm), None, rows.window, valid)
         pos = np.where(np.isnan(own), -1, np.arange(own.shape[1], dtype=np.int32)).astype(np.int32)
@@ -103,7 +114,9 @@ class BaselineSweep:
 
     def at(self, shift: int) -> FloatArray:
         end = self.values.shape[1] - shift
-        if self.last_valid is None:
+        if self.static is not None:
+            score = self.static
+        elif self.last_valid is None:
             score = np.asarray(self.values[:, end - self.window : end].sum(axis=1), dtype=np.float64)
         else:
             seen = self.last_valid[:, end - 1] >= end - self.window

@@ -420,9 +420,10 @@ class PlainRole(Supervision):
 class PredictorRole(Supervision):
     model: str = field(default="auto", metadata=doc("model directory, or auto: train and cache one"))
     scorer: Literal["svm", "boost", "joint"] = field(
-        default="svm",
+        default="joint",
         metadata=doc(
-            "the trained model that scores live: svm (the paper's), boost or joint (docs/predictor.md)"
+            "the trained model that scores live: joint (ours, the most accurate and calibrated),"
+            " svm (the paper's) or boost (docs/predictor.md)"
         ),
     )
     cache_dir: str = field(default=".cache/blockcopy", metadata=doc("where model: auto is cached"))

@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
-MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid")
-BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid")
+MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid", "next_step")
+BASELINES = ("nearest", "dwell", "nearest_valid", "dwell_valid", "next_step")
 AT = (0, 37, 75)  # t_prior 0, 0.49 and 1 s: samples at 75 Hz
 SETUPS = (("head_mounted", "head-mounted"), ("remote", "remote"))
 

@@ -57,6 +57,7 @@ def evaluate(
     at t_prior = 0 (``kfold5``) of ``gap_models`` with tracking gaps filled that way, all folds in one
     pool. The configured fill's comparison is read off the ``kfold5`` sweep at shift 0 when that runs
     (the same folds, models and seed, so the same numbers)."""
+    config = for_task(config, dataset)
     w = config.features.window
     cvs: list[CrossValidation] = []
     keys: list[tuple[str, str, Action]] = []  # (what: sweep, gaps, nested, adapt; protocol or fill; action)
@@ -115,6 +116,15 @@ def evaluate(
         else None
     )
     return Evaluation(out, examples, comparison, nested_out if nested else None, adaptation)
+
+
+def for_task(config: EvalConfig, dataset: Dataset) -> EvalConfig:
+    """``config`` without the ``next_step`` baseline when no episode's task has an order of steps
+    (the block-copy game): there it would tie every candidate, a coin toss that says nothing."""
+    ordered = any(e.context.step_rank for e in dataset.episodes)
+    if ordered or "next_step" not in config.models:
+        return config
+    return replace(config, models=tuple(m for m in config.models if m != "next_step"))
 
 
 def first_trials(dataset: Dataset, episodes: Sequence[Episode]) -> NDArray[np.bool_]:
@@ -226,6 +236,7 @@ def evaluate_saved(
     config: EvalConfig,
 ) -> tuple[dict[str, Any], dict[str, dict[int, NDArray[np.float64]]]]:
     """The ``model`` protocol: saved models (and the baselines) scored on every episode, no CV."""
+    config = for_task(config, dataset)
     out: dict[str, Any] = {}
     examples: dict[str, dict[int, NDArray[np.float64]]] = {}
     for action in ACTIONS:

@@ -69,6 +69,7 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     intents = [r.message for r in msgs if isinstance(r.message, IntentPrediction)]
     gaze = [r.message for r in msgs if isinstance(r.message, ScreenGaze)]
     assert {i.action for i in intents} == {"pick", "place"}
+    assert {i.model for i in intents} == {"joint"}  # the default live scorer
     # It keeps up: 90 % of the samples predicted, or, where the machine lets one prediction take
     # longer than the gaze period (compute_ns measures what the predictor got of the CPU), 90 %
     # of what that pace allows. Quiet, a prediction takes about 1 ms against a 6.7 ms period.
@@ -98,6 +99,6 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     assert len(checked) >= 0.98 * len(intents)  # the same share as agreement.same_action below
     highlighted = [s.highlight_id for s in states]
     assert sum(h is not None for h in highlighted) > 0.5 * len(highlighted)
-    agreement = offline_agreement(path, model)
+    agreement = offline_agreement(path, model)  # scored with the model the intents name
     assert agreement.same_action >= 0.98 * agreement.samples
     assert agreement.agree >= 0.99 * agreement.same_action, agreement

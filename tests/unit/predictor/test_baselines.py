@@ -11,7 +11,8 @@ FAR = 500.0
 
 
 def _place_rows(distances: list[list[float]], matches: list[int], complete: list[int]) -> np.ndarray:
-    return np.hstack([np.asarray(distances), np.c_[matches, complete]]).astype(np.float64)
+    no_order = np.full((len(matches), 2), -1.0)
+    return np.hstack([np.asarray(distances), np.c_[matches, complete], no_order]).astype(np.float64)
 
 
 def _scores(name: str, X: np.ndarray, action: str = "place") -> np.ndarray:
@@ -38,7 +39,10 @@ def test_a_valid_candidate_without_gaze_still_beats_an_invalid_one() -> None:
 
 
 def test_pick_validity_is_having_an_open_matching_cell() -> None:
-    # pick rows: own window, one partner window, n_partners; piece 0 is looked at but has no partner
-    X = np.array([[0.0, 0.0, 0.0, np.nan, np.nan, np.nan, 0.0], [FAR, FAR, 90.0, FAR, FAR, FAR, 1.0]])
+    # pick rows: own window, one partner window, n_partners and no order of steps; piece 0 is
+    # looked at but has no partner
+    X = np.array(
+        [[0.0, 0.0, 0.0, np.nan, np.nan, np.nan, 0.0, -1, -1], [FAR, FAR, 90.0, FAR, FAR, FAR, 1.0, -1, -1]]
+    )
     assert np.argmax(_scores("nearest", X, "pick")) == 0
     assert np.argmax(_scores("nearest_valid", X, "pick")) == 1

@@ -6,9 +6,11 @@ import json
 
 import pytest
 
+from predictor.candidates import NO_ORDER, BlockCopyRules
 from predictor.episodes import rules_for
 from predictor.errors import DatasetError
 from predictor.gaipat_rules import CUBE_MM, GaipatRules
+from predictor.rows import row_layout
 from runtime.messages import GameObject, GameState
 
 STEPS = [
@@ -80,3 +82,28 @@ def test_place_candidates_are_the_lowest_open_cell_of_each_stack(start: GameStat
     assert not rules.place_is_low_chance(ctx)
     built = state([o if o.id != "cell/1" else cell(1, 400.0, 2, complete=True) for o in start.objects])
     assert rules.place(built, held_type=2).candidates == ("cell/2", "cell/3")
+
+
+def test_the_order_of_steps_ranks_the_candidates(start: GameState) -> None:
+    """Open steps: 1 (block/1 to cell/1, type 2), 2 (block/2 to cell/2, type 2), 3 (block/3 to
+    cell/3, type 4). The metadata's order of steps does not matter, their ids do."""
+    shuffled = {"source": "gaipat", "steps": json.dumps([STEPS[2], STEPS[0], STEPS[3], STEPS[1]])}
+    for meta in (META, shuffled):
+        rules = GaipatRules.from_metadata(meta)
+        pick = rules.pick(start)
+        assert pick.candidates == ("block/1", "block/2", "block/3")
+        assert pick.step_rank == (0, 1, 2)  # block/1 is the next step's
+        assert pick.type_rank == (0, 0, 2)  # block/2 has the next step's type too
+        place = rules.place(start, held_type=2)
+        assert place.candidates == ("cell/1", "cell/3")
+        assert place.step_rank == (0, 2)
+        assert place.type_rank == (0, 2)  # cell/3 takes no type-2 block: after the 2 that do
+
+
+def test_rows_carry_the_ranks_and_a_task_without_order_none(start: GameState) -> None:
+    pick = GaipatRules.from_metadata(META).pick(start)
+    assert row_layout(pick, 1, 1) == (["block/2", "cell/1"], [1.0, 1.0, 0.0])
+    place = GaipatRules.from_metadata(META).place(start, held_type=2)
+    assert row_layout(place, 1, 0) == (["cell/3"], [0.0, 0.0, 2.0, 2.0])
+    copy = BlockCopyRules().pick(start)
+    assert row_layout(copy, 0, 1)[1][1:] == [NO_ORDER, NO_ORDER]

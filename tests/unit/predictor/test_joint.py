@@ -22,9 +22,10 @@ KW = {"window_s": 1.0, "rate_hz": 20.0}
 def place_episodes(
     n_eps: int, seed: int, decoy: bool = False
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
-    """Place profile rows ``[VAP (W), matches, complete]``: 3-6 candidates per episode, the chosen
-    one a matching open cell looked at for a while. With ``decoy`` a complete cell draws the most
-    attention in every episode (what dwell would pick)."""
+    """Place profile rows ``[VAP (W), matches, complete, step_rank, type_rank]`` of a task without
+    an order of steps (ranks -1): 3-6 candidates per episode, the chosen one a matching open cell
+    looked at for a while. With ``decoy`` a complete cell draws the most attention in every episode
+    (what dwell would pick)."""
     rng = np.random.default_rng(seed)
     X, y, g = [], [], []
     for e in range(n_eps):
@@ -36,7 +37,7 @@ def place_episodes(
             matches, complete = (1.0, 0.0) if i == chosen else (float(rng.integers(2)), 0.0)
             if decoy and i == (chosen + 1) % k:
                 p, matches, complete = np.clip(p * 0 + 0.95, 0, 1), 1.0, 1.0
-            X.append(np.r_[p, matches, complete])
+            X.append(np.r_[p, matches, complete, -1.0, -1.0])
             y.append(int(i == chosen))
             g.append(e)
     return np.asarray(X), np.asarray(y), np.asarray(g)
@@ -51,7 +52,7 @@ def test_follows_the_estimator_contract() -> None:
     model = JointLogit(action="place", **KW)
     assert clone(model).get_params() == model.get_params()
     fitted = model.fit(X, y, groups=g)
-    assert fitted is model and list(model.classes_) == [0, 1] and model.n_features_in_ == W + 2
+    assert fitted is model and list(model.classes_) == [0, 1] and model.n_features_in_ == W + 4
     p = model.predict_proba(X, groups=g)
     assert p.shape == (len(X), 2) and np.allclose(p.sum(axis=1), 1.0)
     per_episode = np.bincount(g, weights=p[:, 1])
@@ -99,6 +100,41 @@ def test_learns_what_dwell_misses() -> None:
     assert ours > 0.8, ours
 
 
+def test_learns_the_order_of_steps() -> None:
+    """Attention says nothing; the task's order does: the chosen cell is where the next step of
+    the held block's type goes (type rank 0) in 9 episodes of 10. The ranks are shuffled among the
+    candidates otherwise."""
+    rng = np.random.default_rng(5)
+
+    def episodes(n_eps: int) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+        X, y, g = [], [], []
+        for e in range(n_eps):
+            k = int(rng.integers(3, 7))
+            chosen = int(rng.integers(k))
+            ranks = rng.permutation(k).astype(float)
+            if rng.random() < 0.9:
+                first = int(np.flatnonzero(ranks == 0)[0])
+                ranks[[first, chosen]] = ranks[[chosen, first]]
+            for i in range(k):
+                p = np.clip(rng.uniform(0.0, 0.8) + rng.normal(0, 0.15, W), 0, 1)
+                X.append(np.r_[p, 1.0, 0.0, ranks[i] + 2, ranks[i]])
+                y.append(int(i == chosen))
+                g.append(e)
+        return np.asarray(X), np.asarray(y), np.asarray(g)
+
+    X, y, g = episodes(200)
+    Xt, yt, gt = episodes(200)
+    model = JointLogit(action="place", **KW).fit(X, y, groups=g)
+    ours = episode_accuracy(model.predict_proba(Xt, groups=gt)[:, 1], yt, gt)
+    assert ours > 0.85, ours
+    no_order = Xt.copy()
+    no_order[:, -2:] = -1.0  # the same rows without an order: the model falls back to attention
+    blind = episode_accuracy(model.predict_proba(no_order, groups=gt)[:, 1], yt, gt)
+    assert blind < 0.5, blind
+    next_step = make_model("next_step", "place", FeatureParams(**KW)).fit(Xt, yt)
+    assert episode_accuracy(scores(next_step, Xt), yt, gt) == pytest.approx(ours, abs=0.05)
+
+
 def test_pipeline_fits_with_episodes_and_round_trips_through_skops(tmp_path: Path) -> None:
     X, y, g = place_episodes(60, seed=4)
     params = FeatureParams(sigma_mm=60.0, gap_fill="hold", **KW)
@@ -113,7 +149,8 @@ def test_pipeline_fits_with_episodes_and_round_trips_through_skops(tmp_path: Pat
     one = scores(model, rows[g == 0])  # no groups: one episode, as the live predictor scores
     assert np.allclose(one, before[g == 0])
     # a pick row: the piece's distances, one matching cell's, the number of open matching cells
-    pick_rows = np.hstack([d, d[::-1], X[:, W : W + 1] * 2])
+    # and the ranks of a task without an order
+    pick_rows = np.hstack([d, d[::-1], X[:, W : W + 1] * 2, X[:, W + 2 :]])
     pick = fit(make_model("joint", "pick", params), pick_rows, y, g)
     pick_before = scores(pick, pick_rows, g)
     save_models(tmp_path, {"pick": {"joint": pick}, "place": {"joint": model}}, params, {})

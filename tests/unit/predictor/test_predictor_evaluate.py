@@ -21,7 +21,15 @@ from predictor.persist import load_models
 from predictor.protocols import splits
 from predictor.workers import worker_count
 
-MODELS = {"svm", "nearest", "dwell", "nearest_valid", "dwell_valid", "boost", "joint"}
+MODELS = {
+    "svm",
+    "nearest",
+    "dwell",
+    "nearest_valid",
+    "dwell_valid",
+    "boost",
+    "joint",
+}  # no next_step: no order
 
 
 def _check_block(block: dict, n_shifts: int) -> None:  # type: ignore[type-arg]

@@ -17,7 +17,7 @@ def test_fixation_on_object_k_gives_profile_one_at_k() -> None:
     objects = np.array([[100.0, 100.0], [300.0, 100.0], [500.0, 400.0]])
     gaze = np.tile(objects[1], (W, 1))  # a 4 s fixation on object 1
     d = np.linalg.norm(gaze[None, :, :] - objects[:, None, :], axis=2)  # (objects, W)
-    rows = np.hstack([d, np.zeros((3, 2))])
+    rows = np.hstack([d, np.zeros((3, 2)), np.full((3, 2), -1.0)])  # matches, complete, no order
     p = PlaceProfile().fit(rows).transform(rows)[:, :W]
     np.testing.assert_allclose(p[1], 1.0)
     assert p[0].max() < 0.01 and p[2].max() < 1e-6
@@ -39,18 +39,19 @@ def test_pick_profile_takes_the_most_attended_partner() -> None:
     far = np.full(W, 500.0)
     near_late = np.r_[np.full(W - 50, 500.0), np.zeros(50)]
     near_long = np.r_[np.zeros(200), np.full(W - 200, 500.0)]
-    row = np.concatenate([own, near_late, near_long, far, [3.0]])[None, :]
+    row = np.concatenate([own, near_late, near_long, far, [3.0, -1.0, -1.0]])[None, :]
     out = PickProfile().fit(row).transform(row)
     assert out.shape == (1, 2 * W)
     np.testing.assert_allclose(out[0, W:], vap(near_long, 60.0), rtol=1e-5, atol=1e-7)
-    no_partner = np.concatenate([own, np.full(3 * W, np.nan), [0.0]])[None, :]
+    no_partner = np.concatenate([own, np.full(3 * W, np.nan), [0.0, -1.0, -1.0]])[None, :]
     np.testing.assert_allclose(PickProfile().fit(no_partner).transform(no_partner)[0, W:], 0.0)
 
 
 def test_window_parameters_are_the_transformers() -> None:
     t = PlaceProfile(sigma_mm=16.0, window_s=2.0, rate_hz=60.0)
-    rows = np.zeros((2, 120 + 2))
+    rows = np.zeros((2, 120 + 4))
     assert t.fit(rows).transform(rows).shape == (2, 122)
+    assert PlaceProfile(window_s=2.0, rate_hz=60.0, order=True).fit(rows).transform(rows).shape == (2, 124)
     with pytest.raises(ValueError, match="expected 120"):
         PlaceProfile(window_s=2.0, rate_hz=60.0).fit(rows[:, :10]).transform(rows[:, :10])
     with pytest.raises(ValueError, match="gap_fill"):
@@ -58,8 +59,8 @@ def test_window_parameters_are_the_transformers() -> None:
 
 
 def test_summary_recency_sees_the_last_fixation() -> None:
-    early = np.r_[np.zeros(100), np.full(W - 100, 500.0), [1.0, 0.0]]
-    late = np.r_[np.full(W - 100, 500.0), np.zeros(100), [1.0, 0.0]]
+    early = np.r_[np.zeros(100), np.full(W - 100, 500.0), [1.0, 0.0, -1.0, -1.0]]
+    late = np.r_[np.full(W - 100, 500.0), np.zeros(100), [1.0, 0.0, -1.0, -1.0]]
     profiles = _PlaceProfile().fit(np.vstack([early, late])).transform(np.vstack([early, late]))
     f = ProfileSummary(action="place").fit(profiles).transform(profiles)
     assert f[0, 0] == pytest.approx(f[1, 0], abs=1e-6)  # same dwell

@@ -36,7 +36,7 @@ def test_round_trip(model_dir: Path) -> None:
     assert set(models) == {"pick", "place"} and set(models["place"]) == {"svm", "boost", "joint"}
     assert params.sigma_mm == 60.0 and params.window == 300
     assert manifest["training"]["place_episodes"] > 0 and "scikit-learn" in manifest["versions"]
-    rows = np.zeros((2, 302))
+    rows = np.zeros((2, 304))  # W + matches, complete, step_rank, type_rank
     assert models["place"]["svm"].predict_proba(rows).shape == (2, 2)
 
 

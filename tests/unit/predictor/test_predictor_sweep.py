@@ -25,9 +25,16 @@ def rows(study: Path) -> dict[str, RowSet]:
 
 @pytest.mark.parametrize("action", ["pick", "place"])
 @pytest.mark.parametrize("fill", ["hold", "zero"])
-def test_profile_sweep_is_the_transformer(rows: dict[str, RowSet], action: str, fill: str) -> None:
+@pytest.mark.parametrize("joint", [False, True], ids=["paper", "joint"])
+def test_profile_sweep_is_the_transformer(
+    rows: dict[str, RowSet], action: str, fill: str, joint: bool
+) -> None:
+    """The paper's profiles, and the joint model's (the row's context columns appended)."""
     r = rows[action]
-    features = (PickProfile if action == "pick" else PlaceProfile)(gap_fill=fill).fit(r.X(0))
+    if action == "pick":
+        features = PickProfile(gap_fill=fill, context=joint).fit(r.X(0))
+    else:
+        features = PlaceProfile(gap_fill=fill, order=joint).fit(r.X(0))
     test = np.arange(0, len(r.y), 2)
     sweep = ProfileSweep.of(r, test, features)
     assert sweep is not None
@@ -44,7 +51,7 @@ def test_interpolation_takes_the_transformer_path(rows: dict[str, RowSet]) -> No
 
 
 @pytest.mark.parametrize("action", ["pick", "place"])
-@pytest.mark.parametrize("name", ["nearest", "dwell", "nearest_valid", "dwell_valid"])
+@pytest.mark.parametrize("name", ["nearest", "dwell", "nearest_valid", "dwell_valid", "next_step"])
 def test_baseline_sweep_is_the_baseline(rows: dict[str, RowSet], action: str, name: str) -> None:
     r = rows[action]
     model = make_model(name, action, FeatureParams()).fit(r.X(0), r.y)  # type: ignore[arg-type]
