@@ -143,6 +143,8 @@ def relative_features(a: FloatArray, groups: Groups) -> FloatArray:
     that order, every column at once (the live predictor calls this at each gaze sample)."""
     a = np.asarray(a, dtype=np.float64)
     n, n_cols = a.shape
+    if groups.n_groups == 1 and n <= ONE_EPISODE_MAX:
+        return _relative_one(a)
     inv = groups.inverse
     width = int(groups.size.max(initial=1))
     n_g = groups.size[inv][:, None]
@@ -164,6 +166,32 @@ def relative_features(a: FloatArray, groups: Groups) -> FloatArray:
     below, ties = _ranks(pad, width - groups.size)
     below, ties = below[inv, :, groups.pos], ties[inv, :, groups.pos]
     rank = np.where(n_g > 1, (below + 0.5 * ties) / np.maximum(n_g - 1, 1), 0.5)
+    return np.stack([a, share, leads, margin, rank], axis=2).reshape(n, -1)
+
+
+#: Up to this many rows, one episode's relative features compare every pair of rows at once
+#: (:func:`_relative_one`): the live predictor's call at each gaze sample.
+ONE_EPISODE_MAX = 64
+
+
+def _relative_one(a: FloatArray) -> FloatArray:
+    """:func:`relative_features` of rows that are all one episode, from pairwise comparisons (n² per
+    column: cheaper than sorting for the 4-24 candidates of a live call)."""
+    n = len(a)
+    total = a.sum(axis=0)
+    share = np.where(total > 0, a / np.where(total > 0, total, 1.0), 1.0 / n)
+    first = a.max(axis=0)
+    leads = a >= first
+    if n > 1:
+        second = -np.partition(-a, 1, axis=0)[1]
+        n_top = (a == first).sum(axis=0)
+        best_other = np.where(leads & (n_top == 1), second, first)
+        margin = a - best_other
+        below = (a[:, None, :] > a[None, :, :]).sum(axis=1)
+        ties = (a[:, None, :] == a[None, :, :]).sum(axis=1) - 1
+        rank = (below + 0.5 * ties) / (n - 1)
+    else:
+        margin, rank = np.zeros_like(a), np.full_like(a, 0.5)
     return np.stack([a, share, leads, margin, rank], axis=2).reshape(n, -1)
 
 

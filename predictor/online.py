@@ -50,19 +50,23 @@ class OnlineScorer:
         return cls(action, params, pipe, fast, model)
 
     def rows(self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]) -> FloatArray:
-        """The candidate rows; ``windows_mm[id]``: the newest ``W`` distances (mm, NaN in gaps)."""
+        """The candidate rows; ``windows_mm[id]``: the newest ``W`` distances (mm, NaN in gaps).
+        Each object's window is copied once into a stack the rows index (a pick's partners repeat)."""
         w = self.params.window
-        gap = np.full(w, np.nan)
         k = max_partners(context)
-        out = []
-        for i in range(len(context.candidates)):
-            ids, extra = row_layout(context, i, k)
-            parts = [gap if o is None else np.asarray(windows_mm.get(o, gap), dtype=np.float64) for o in ids]
-            for o, p in zip(ids, parts, strict=True):
-                if p.shape != (w,):
-                    raise PredictorError(f"window of {o!r} has shape {p.shape}, expected ({w},)")
-            out.append(np.concatenate([*parts, extra]))
-        return np.vstack(out)
+        layouts = [row_layout(context, i, k) for i in range(len(context.candidates))]
+        used = list(dict.fromkeys(o for ids, _ in layouts for o in ids if o is not None))
+        stack = np.full((len(used) + 1, w), np.nan)  # the last row: a gap, for padding and absences
+        for j, o in enumerate(used):
+            if o in windows_mm:
+                window = np.asarray(windows_mm[o], dtype=np.float64)
+                if window.shape != (w,):
+                    raise PredictorError(f"window of {o!r} has shape {window.shape}, expected ({w},)")
+                stack[j] = window
+        at = {o: j for j, o in enumerate(used)}
+        index = np.array([[len(used) if o is None else at[o] for o in ids] for ids, _ in layouts])
+        extra = np.array([e for _, e in layouts], dtype=np.float64)
+        return np.hstack([stack[index].reshape(len(layouts), -1), extra])
 
     def probabilities(
         self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]
@@ -71,5 +75,10 @@ class OnlineScorer:
         if not context.candidates:
             return {}
         X = self.rows(context, windows_mm)
-        p = self.fast.proba(X) if self.fast is not None else self.pipeline.predict_proba(X)[:, 1]
+        if self.fast is not None:
+            p = self.fast.proba(X)
+        else:  # the pipeline's steps called directly: Pipeline's own checks cost more than a step
+            for _, step in self.pipeline.steps[:-1]:
+                X = step.transform(X)
+            p = self.pipeline.steps[-1][1].predict_proba(X)[:, 1]
         return dict(zip(context.candidates, map(float, p), strict=True))

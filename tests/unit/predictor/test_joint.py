@@ -199,6 +199,10 @@ def test_relative_features_and_visits_match_their_definitions() -> None:
     perm = rng.permutation(len(g))  # rows of an episode need not be adjacent
     got = relative_features(a[perm], Groups(g[perm], len(g)))
     assert np.allclose(got, brute_relative(a[perm], g[perm]), rtol=0, atol=1e-12)
+    for k in range(len(sizes)):  # one episode alone, as the live predictor scores (pairwise path)
+        one = a[g == k]
+        expected = brute_relative(one, np.zeros(len(one), dtype=np.int64))
+        assert np.allclose(relative_features(one, Groups(None, len(one))), expected, rtol=0, atol=1e-12)
     p = rng.choice([0.0, 0.4, 0.6, 1.0], size=(50, 31), p=[0.3, 0.2, 0.2, 0.3])
     p[0], p[1], p[2, ::2] = 0.0, 1.0, 0.0  # never on, always on, alternating
     assert np.allclose(visits(p, 75.0), brute_visits(p, 75.0), rtol=0, atol=1e-12)
