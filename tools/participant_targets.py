@@ -127,7 +127,7 @@ def rows_for(study: Path, gaipat: Path | None, work: Path, quick: bool) -> list[
 
 
 AT_S = (0.0, 0.5, 1.0, 1.5, 3.0)
-MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid", "next_step")
+MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid")  # no next_step: no order
 
 
 def accuracy_table(work: Path) -> None:
