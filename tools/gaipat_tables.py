@@ -102,7 +102,7 @@ def results_tables(report: dict[str, Any], nested: bool = False) -> None:
                 + "; ".join(f"{m} {', '.join(v)}" for m, v in chosen.items())
             )
         return
-    print("\nMargin over the best baseline (of five, next_step among them), t_prior 0..1 s (76 points), min / mean:\n")
+    print("\nMargin over the best baseline (next_step among them), t_prior 0..1 s (76 points), min / mean:\n")
     print("| | pick joint | pick boost | pick svm | place joint | place boost | place svm |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for setup, label in ((None, "all"), *SETUPS):
