@@ -127,7 +127,8 @@ def rows_for(study: Path, gaipat: Path | None, work: Path, quick: bool) -> list[
 
 
 AT_S = (0.0, 0.5, 1.0, 1.5, 3.0)
-MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid")  # no next_step: no order
+#: No next_step: the block-copy game has no order of steps, and evaluate leaves it out.
+MODELS = ("svm", "boost", "joint", "nearest", "dwell", "nearest_valid", "dwell_valid")
 
 
 def accuracy_table(work: Path) -> None:
