@@ -67,5 +67,7 @@ def test_the_report_and_the_model_record_the_priors(study: Path, tmp_path: Path)
     assert manifest["training"]["joint_priors_s"] == [0, 0.5]
     assert evaluate_main([study], tmp_path / "s", model=tmp_path / "m", max_prior_s=0.1) == 0
     scored = json.loads((tmp_path / "s" / "report.json").read_text())["protocols"]["model"]["place"]
-    assert set(scored["accuracy"]) == {"joint", *BASELINES}, "only the models the directory holds"
+    # next_step is left out: the block-copy game has no order of steps
+    gaze_baselines = {b for b in BASELINES if b != "next_step"}
+    assert set(scored["accuracy"]) == {"joint", *gaze_baselines}, "only the models the directory holds"
     assert scored["accuracy"]["joint"][0] > 0
