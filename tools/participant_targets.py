@@ -212,7 +212,29 @@ def main() -> int:
         print("| " + " | ".join(row) + " |")
     if not args.quick:
         accuracy_table(work)
+        margin_table(work)
     return 0
+
+
+def margin_table(work: Path, model: str = "joint", up_to_s: float = 3.0) -> None:
+    """Issue 16's simulated-study target: ``model`` minus the paper's SVM (points) at every t_prior
+    from 0 to ``up_to_s``, participants held out, all episodes and the low-chance ones."""
+    full = json.loads((work / "eval" / "report.json").read_text())["protocols"]["participant"]
+    n = round(up_to_s * RATE_HZ) + 1
+    print(f"\n| {model} - svm, participant, 0-{up_to_s:g} s | min (at) | mean | t_priors at or below |")
+    print("| --- | --- | --- | --- |")
+    for action in ("pick", "place"):
+        for low in (False, True):
+            acc = (full[action]["low_chance"] if low else full[action])["accuracy"]
+            d = [100 * (acc[model][i] - acc["svm"][i]) for i in range(n)]
+            worst = min(range(n), key=d.__getitem__)
+            below = [i for i in range(n) if d[i] <= 0]
+            first = f", from {below[0] / RATE_HZ:.2f} s" if below else ""
+            which = "low-chance" if low else "all"
+            print(
+                f"| {action}, {which} | {d[worst]:+.1f} ({worst / RATE_HZ:.2f} s) | {sum(d) / n:+.1f} |"
+                f" {len(below)} of {n}{first} |"
+            )
 
 
 def fingerprint(config: Path) -> str:
