@@ -88,8 +88,8 @@ def reading(recordings: Path) -> tuple[float, float]:
     return float(np.median(ours)), float(np.median(library))
 
 
-def fold_breakdown(recordings: Path) -> None:
-    """The first kfold5 place fold on one core (as in a worker): fit and sweep time per model."""
+def fold_breakdown(recordings: Path, action: str = "place") -> None:
+    """The first kfold5 fold of ``action`` on one core (as in a worker): fit and sweep time per model."""
     from threadpoolctl import threadpool_limits
 
     from predictor.cli import resolve_gap_fill, resolve_sigma_mm
@@ -103,7 +103,7 @@ def fold_breakdown(recordings: Path) -> None:
     ds = load_dataset([recordings])
     params = FeatureParams(sigma_mm=resolve_sigma_mm(None, ds), gap_fill=resolve_gap_fill(None, ds))
     config = EvalConfig(params)
-    rows = build_rows(ds, "place", params.window, config.max_shift)
+    rows = build_rows(ds, action, params.window, config.max_shift)
     train_eps, test_eps = plan(ds, rows, "kfold5", config).folds[0]
     train, test = rows.rows_of(train_eps), rows.rows_of(test_eps)
     n_shifts = config.max_shift + 1
@@ -114,11 +114,11 @@ def fold_breakdown(recordings: Path) -> None:
         X, y, groups = rows.X(0, train), rows.y[train], rows.episode[train]
         for name in MODELS:
             t0 = time.perf_counter()
-            models[name] = fit_model(name, "place", params, X, y, groups, config.seed)
+            models[name] = fit_model(name, action, params, X, y, groups, config.seed)
             fit_s[name] = time.perf_counter() - t0
         scorer = SweepScorer(rows, test, models)
         print(
-            f"one kfold5 place fold, one core: {len(train)} training rows, "
+            f"one kfold5 {action} fold, one core: {len(train)} training rows, "
             f"{len(test)} test rows x {n_shifts} shifts"
         )
         for name in MODELS:
@@ -186,7 +186,9 @@ def saved(root: Path, out: Path) -> int:
     return status
 
 
-def main(recordings: Path | None, out: Path, only: tuple[str, ...] = PARTS) -> int:
+def main(
+    recordings: Path | None, out: Path, only: tuple[str, ...] = PARTS, actions: tuple[str, ...] = ("place",)
+) -> int:
     status = 0
     with tempfile.TemporaryDirectory() as tmp:
         root = recordings or synthetic_study(Path(tmp) / "study")
@@ -207,7 +209,8 @@ def main(recordings: Path | None, out: Path, only: tuple[str, ...] = PARTS) -> i
                 f"{library:.3f} s ({library / ours:.1f}x)"
             )
         if "breakdown" in only:
-            fold_breakdown(root)
+            for action in actions:
+                fold_breakdown(root, action)
     return status
 
 
@@ -216,5 +219,8 @@ if __name__ == "__main__":
     parser.add_argument("recordings", nargs="?", type=Path)
     parser.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "bench_evaluate")
     parser.add_argument("--only", nargs="+", choices=PARTS, default=list(PARTS), help="parts to run")
+    parser.add_argument(
+        "--action", nargs="+", choices=("pick", "place"), default=["place"], help="the breakdown's actions"
+    )
     args = parser.parse_args()
-    sys.exit(main(args.recordings, args.out, tuple(args.only)))
+    sys.exit(main(args.recordings, args.out, tuple(args.only), tuple(args.action)))

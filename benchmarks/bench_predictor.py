@@ -4,7 +4,8 @@ Trains a model on a small batch-simulated study (or takes ``--model``), runs a l
 the predictor role at ``--time-scale`` (1 by default: real time) for ``--seconds`` of session
 time, and prints from its recording:
 - compute time per gaze sample (``IntentPrediction.compute_ns``), pick (4 candidates) and place
-  (24 candidates), p50/p99/max — target p99 <= 2 ms;
+  (24 candidates), p50/p99/max — target p99 <= 2 ms; and the predictor thread's CPU time in the
+  same computation (``cpu_ns``): where the two differ, the predictor waited for a core;
 - latency from a gaze sample's source time to its intent's arrival at the recorder
   (``log_time - t_ns``, in real ms), p50/p99/max — target p99 <= 10 ms at time scale 1;
 - the fraction of gaze samples that got a prediction, and the online/offline agreement.
@@ -95,9 +96,11 @@ def main() -> int:
         )
         for action, n in (("pick", 4), ("place", 24)):
             ms = np.array([m.compute_ns for m, _ in intents if m.action == action]) / 1e6
+            cpu = np.array([m.cpu_ns or 0 for m, _ in intents if m.action == action]) / 1e6
             if len(ms):
                 what = f"compute per gaze sample, {action} ({n} candidates), ms"
                 print(f"{what}: {percentiles(ms)}  (n={len(ms)})")
+                print(f"  of which the predictor's CPU time, ms: {percentiles(cpu)}")
         latency = np.array([(log - m.t_ns) for m, log in intents]) / 1e6 / args.time_scale
         print(f"gaze source -> intent at the recorder, real ms: {percentiles(latency)}")
         agreement = offline_agreement(path, model, args.scorer)

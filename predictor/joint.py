@@ -246,7 +246,8 @@ class JointLogit(ClassifierMixin, BaseEstimator):
         valid = context[:, -1] > 0
         among_valid = np.zeros((len(attention), attention.shape[1] * N_RELATIVE))
         if valid.any():
-            subset = Groups(groups.inverse[valid], int(valid.sum()))
+            n_valid = int(valid.sum())  # one episode (a live call) needs no grouping
+            subset = Groups(None if groups.n_groups == 1 else groups.inverse[valid], n_valid)
             among_valid[valid] = relative_features(attention[valid], subset)
         Z = np.hstack([relative_features(attention, groups), among_valid, context])
         if not self.valid_only:

@@ -98,7 +98,7 @@ class LivePredictor:
         state = self.state_at(gaze.t_ns)
         if state is None or not state.running or not state.objects:
             return None
-        t0 = time.perf_counter_ns()
+        t0, cpu0 = time.perf_counter_ns(), time.thread_time_ns()
         ids = tuple(o.id for o in state.objects)
         if ids != self.rings.ids:
             self.rings.reset(ids)
@@ -120,4 +120,5 @@ class LivePredictor:
             compute_ns=time.perf_counter_ns() - t0,
             model=scorer.model,
             state_t_ns=state.t_ns,
+            cpu_ns=time.thread_time_ns() - cpu0,
         )

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from predictor.candidates import PickContext, PlaceContext
 from predictor.dataset import Action
@@ -53,9 +55,7 @@ class OnlineScorer:
         """The candidate rows; ``windows_mm[id]``: the newest ``W`` distances (mm, NaN in gaps).
         Each object's window is copied once into a stack the rows index (a pick's partners repeat)."""
         w = self.params.window
-        k = max_partners(context)
-        layouts = [row_layout(context, i, k) for i in range(len(context.candidates))]
-        used = list(dict.fromkeys(o for ids, _ in layouts for o in ids if o is not None))
+        used, index, extra = _layout(context)
         stack = np.full((len(used) + 1, w), np.nan)  # the last row: a gap, for padding and absences
         for j, o in enumerate(used):
             if o in windows_mm:
@@ -63,10 +63,10 @@ class OnlineScorer:
                 if window.shape != (w,):
                     raise PredictorError(f"window of {o!r} has shape {window.shape}, expected ({w},)")
                 stack[j] = window
-        at = {o: j for j, o in enumerate(used)}
-        index = np.array([[len(used) if o is None else at[o] for o in ids] for ids, _ in layouts])
-        extra = np.array([e for _, e in layouts], dtype=np.float64)
-        return np.hstack([stack[index].reshape(len(layouts), -1), extra])
+        out = np.empty((len(index), index.shape[1] * w + extra.shape[1]))
+        out[:, : index.shape[1] * w] = stack[index].reshape(len(index), -1)
+        out[:, index.shape[1] * w :] = extra
+        return out
 
     def probabilities(
         self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]
@@ -82,3 +82,19 @@ class OnlineScorer:
                 X = step.transform(X)
             p = self.pipeline.steps[-1][1].predict_proba(X)[:, 1]
         return dict(zip(context.candidates, map(float, p), strict=True))
+
+
+@lru_cache(maxsize=8)
+def _layout(context: PickContext | PlaceContext) -> tuple[tuple[str, ...], NDArray[np.int64], FloatArray]:
+    """The rows' layout (:func:`~predictor.rows.row_layout`) of a context: the objects whose windows
+    they hold, each row's index into those (``len(used)``: a gap), and the context columns. The
+    context only changes with the game state, not at each gaze sample, so it is kept (read-only)."""
+    k = max_partners(context)
+    layouts = [row_layout(context, i, k) for i in range(len(context.candidates))]
+    used = tuple(dict.fromkeys(o for ids, _ in layouts for o in ids if o is not None))
+    at = {o: j for j, o in enumerate(used)}
+    index = np.array([[len(used) if o is None else at[o] for o in ids] for ids, _ in layouts], dtype=np.int64)
+    extra = np.array([e for _, e in layouts], dtype=np.float64).reshape(len(layouts), -1)
+    index.flags.writeable = False
+    extra.flags.writeable = False
+    return used, index, extra

@@ -267,6 +267,7 @@ def build_report(
         },
         "predictions": {**{a: len(trial.predictions[a]) for a in ACTIONS}, "total": len(records)},
         "compute_ms": _percentiles_ms([m.compute_ns for m in intents]),
+        "compute_cpu_ms": _percentiles_ms([m.cpu_ns for m in intents if m.cpu_ns is not None]),
         "latency_ms": _percentiles_ms([(r.log_time_ns - r.message.t_ns) / trial.time_scale for r in records]),
         "plots": {"accuracy": "accuracy.png", "episodes": [f"episodes/{e.name}.png" for e in episodes]},
         "episode_list": [_episode_entry(e) for e in episodes],
@@ -319,7 +320,12 @@ def markdown(report: dict[str, Any]) -> str:
         "| --- | --- | --- | --- |",
         *(
             f"| {label} | " + " | ".join(_ms(report[key][q]) for q in ("p50", "p99", "max")) + " |"
-            for label, key in (("compute", "compute_ms"), ("gaze → recorder (real time)", "latency_ms"))
+            for label, key in (
+                ("compute (wall)", "compute_ms"),
+                ("compute (the predictor's CPU)", "compute_cpu_ms"),
+                ("gaze → recorder (real time)", "latency_ms"),
+            )
+            if key in report
         ),
         "",
         "## Episodes",

@@ -101,10 +101,11 @@ class SweepScorer:
         self.fast = {n: FastCalibratedSVC.from_fitted(m[-1]) for n, m in models.items() if n == "svm"}
         self.sweeps: dict[Any, ProfileSweep | None] = {}
         self.baselines: dict[str, BaselineSweep] = {}
+        shared: dict[Any, ProfileSweep] = {}  # profiles that differ only in their extra columns
         for name, model in models.items():
             key = _features_key(model)
             if key is not None and key not in self.sweeps:
-                self.sweeps[key] = ProfileSweep.of(rows, test_rows, model.steps[0][1])
+                self.sweeps[key] = ProfileSweep.of(rows, test_rows, model.steps[0][1], shared)
             baseline = BaselineSweep.of(rows, test_rows, model) if key is None else None
             if baseline is not None:
                 self.baselines[name] = baseline
@@ -118,11 +119,19 @@ class SweepScorer:
     def _raw(self, shifts: Sequence[int]) -> FloatArray:
         return np.vstack([self.rows.X(s, self.test_rows) for s in shifts])
 
-    def _features(self, key: Any, model: Pipeline, shifts: Sequence[int]) -> FloatArray:
+    def _features(
+        self, key: Any, model: Pipeline, shifts: Sequence[int], windows: dict[Any, list[Any]]
+    ) -> FloatArray:
+        """The features step's output at ``shifts``; ``windows``: the profile windows of this call
+        by :meth:`~predictor.sweep.ProfileSweep.base_key`, shared by the sweeps that differ only
+        in their extra columns (computed on first use)."""
         sweep = self.sweeps[key]
         if sweep is None:
             return np.asarray(model.steps[0][1].transform(self._raw(shifts)))
-        return np.vstack([sweep.at(s) for s in shifts])
+        base = sweep.base_key()
+        if base not in windows:
+            windows[base] = [sweep.windows_at(s) for s in shifts]
+        return np.vstack([sweep.compose(w) for w in windows[base]])
 
     def scores(
         self,
@@ -133,6 +142,7 @@ class SweepScorer:
         """Per model (``names``, default all), the scores of the test rows at each shift
         (shift-major). ``svm_rows``: score the SVM on these test rows only, the others get P = 0."""
         cache: dict[Any, FloatArray] = {}
+        windows: dict[Any, list[Any]] = {}
         raw: FloatArray | None = None
         out: dict[str, FloatArray] = {}
         for name in self.models if names is None else names:
@@ -146,7 +156,7 @@ class SweepScorer:
                 out[name] = scores(model, raw, self.groups(shifts))
                 continue
             if key not in cache:
-                cache[key] = self._features(key, model, shifts)
+                cache[key] = self._features(key, model, shifts, windows)
             feats = cache[key]
             if name in self.fast:
                 out[name] = self._svm(self.fast[name], feats, len(shifts), svm_rows)

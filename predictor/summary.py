@@ -12,6 +12,7 @@ above 0.5.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -22,14 +23,22 @@ from predictor.series import FloatArray
 N_SUMMARY = 8
 
 
+@lru_cache(maxsize=16)
+def _mean_weights(w: int, rate_hz: float, dtype: str) -> FloatArray:
+    """(W, 5) the weights of the five means, each column summing to 1 (read-only: it is shared)."""
+    age_s = (w - 1 - np.arange(w)) / rate_hz
+    weights = [np.ones(w)] + [(age_s < s).astype(np.float64) for s in (0.5, 1.0)]
+    weights += [np.exp(-age_s / tau) for tau in (0.25, 1.0)]
+    out = np.stack([k / k.sum() for k in weights], axis=1).astype(dtype)
+    out.flags.writeable = False
+    return out
+
+
 def summarise(p: FloatArray, rate_hz: float) -> FloatArray:
     """Summary features (n, 8) of profiles ``p`` (n, W). The five weighted means (whole window, last
     0.5 s and 1 s, the two recency weightings) are one matrix product: one pass over ``p``."""
     n, w = p.shape
-    age_s = (w - 1 - np.arange(w)) / rate_hz
-    weights = [np.ones(w)] + [(age_s < s).astype(np.float64) for s in (0.5, 1.0)]
-    weights += [np.exp(-age_s / tau) for tau in (0.25, 1.0)]
-    means = p @ np.stack([k / k.sum() for k in weights], axis=1).astype(p.dtype)
+    means = p @ _mean_weights(w, float(rate_hz), p.dtype.str)
     on = p > 0.5
     last_on = w - 1 - np.argmax(on[:, ::-1], axis=1)
     any_on = on[np.arange(n), last_on]  # argmax finds an "on" sample if there is one

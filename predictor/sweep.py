@@ -16,13 +16,13 @@ end when the window holds a valid sample.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from predictor.features import PLACE_PAPER, PickProfile, PlaceProfile, best_partner
+from predictor.features import PLACE_PAPER, PickProfile, PlaceProfile
 from predictor.models import Dwell, NearestGaze, NextStep, restrict
 from predictor.rows import RowSet
 from predictor.series import GAP_FILLERS, FloatArray, fill_hold, vap
@@ -49,31 +49,87 @@ class ProfileSweep:
     order: bool = False
 
     @classmethod
-    def of(cls, rows: RowSet, test_rows: NDArray[np.int64], features: Any) -> ProfileSweep | None:
-        """The sweep of ``test_rows`` for a fitted features step; ``None`` when it cannot be sliced."""
+    def of(
+        cls,
+        rows: RowSet,
+        test_rows: NDArray[np.int64],
+        features: Any,
+        shared: dict[Any, ProfileSweep] | None = None,
+    ) -> ProfileSweep | None:
+        """The sweep of ``test_rows`` for a fitted features step; ``None`` when it cannot be sliced.
+        ``shared``: sweeps of the same rows already made, by their segments' filling and sigma; one
+        that differs only in the extra columns takes their profiles (and is added to it)."""
         if not isinstance(features, PickProfile | PlaceProfile) or features.gap_fill not in SLICEABLE:
             return None
         if features.window != rows.window:
             return None
+        context = bool(getattr(features, "context", False))
+        order = bool(getattr(features, "order", False))
+        source = (features.gap_fill, float(features.sigma_mm))
+        if shared is not None and source in shared:
+            return replace(shared[source], context=context, order=order)
         seg = rows.segments[test_rows]
         profile = vap(GAP_FILLERS[features.gap_fill](seg), np.float32(features.sigma_mm))
         first_valid = _first_valid(seg) if features.gap_fill == "hold" else None
         extra = rows.extra[test_rows].astype(np.float32)
-        context = bool(getattr(features, "context", False))
-        order = bool(getattr(features, "order", False))
-        return cls(rows.action, profile, first_valid, extra, rows.window, context, order)
+        sweep = cls(rows.action, profile, first_valid, extra, rows.window, context, order)
+        if shared is not None:
+            shared[source] = sweep
+        return sweep
 
     def at(self, shift: int) -> FloatArray:
         """The features step's output for the windows ending ``shift`` samples before the action."""
+        return self.compose(self.windows_at(shift))
+
+    def windows_at(self, shift: int) -> tuple[FloatArray, FloatArray | None]:
+        """(own profile (rows, W), a pick's best partner's (rows, W); None for a place) of the
+        windows ending ``shift`` samples before the action: what :meth:`at` puts before the extra
+        columns, shared by the profiles that differ only in those (``context``, ``order``)."""
         start = self.profile.shape[2] - shift - self.window
         p = self.profile[:, :, start : start + self.window]
-        if self.first_valid is not None:
-            lead = np.arange(start, start + self.window) < self.first_valid[:, :, start, None]
-            p = np.where(lead, np.float32(0.0), p)
+        own = self._masked(p[:, 0], 0, start)
+        if self.action != "pick":
+            return own, None
+        n, channels = p.shape[:2]
+        if channels == 1:  # no partners at all (best_partner's zeros)
+            return own, np.zeros((n, self.window))
+        sums = p[:, 1:].sum(axis=2)
+        if self.first_valid is not None:  # a window opening in a gap: its lead is no attention
+            r, c = np.nonzero(self.first_valid[:, 1:, start] > start)
+            if len(r):
+                lead = np.arange(start, start + self.window) < self.first_valid[r, c + 1, start, None]
+                sums[r, c] = np.where(lead, np.float32(0.0), p[r, c + 1]).sum(axis=1)
+        best = sums.argmax(axis=1)
+        return own, self._masked(p[np.arange(n), best + 1], best + 1, start, copy=False)
+
+    def _masked(
+        self, p: FloatArray, channel: NDArray[np.int64] | int, start: int, copy: bool = True
+    ) -> FloatArray:
+        """The windows ``p`` (rows, W) of ``channel`` (per row, or one for all; a copy unless
+        ``copy`` is false), the samples before each window's first valid one set to zero (bit for
+        bit ``np.where``)."""
+        out = np.array(p) if copy else p
+        if self.first_valid is None:
+            return out
+        rows = np.arange(len(out))
+        first = self.first_valid[rows, channel, start]
+        lead_rows = np.flatnonzero(first > start)
+        if len(lead_rows):
+            lead = np.arange(start, start + self.window) < first[lead_rows, None]
+            out[lead_rows] = np.where(lead, np.float32(0.0), out[lead_rows])
+        return out
+
+    def compose(self, windows: tuple[FloatArray, FloatArray | None]) -> FloatArray:
+        """:meth:`at` from :meth:`windows_at`'s windows: the profiles, then this sweep's extra columns."""
+        own, partner = windows
         if self.action == "pick":
-            out = [p[:, 0], best_partner(p[:, 1:])]
-            return np.hstack([*out, self.extra] if self.context else out)
-        return np.hstack([p[:, 0], self.extra if self.order else self.extra[:, :PLACE_PAPER]])
+            assert partner is not None
+            return np.hstack([own, partner, self.extra] if self.context else [own, partner])
+        return np.hstack([own, self.extra if self.order else self.extra[:, :PLACE_PAPER]])
+
+    def base_key(self) -> tuple[Any, ...]:
+        """Sweeps with the same key have the same :meth:`windows_at` (the same segments' profiles)."""
+        return (self.action, id(self.profile), id(self.first_valid), self.window)
 
 
 def _first_valid(seg: NDArray[np.float32]) -> NDArray[np.int32]:

@@ -321,7 +321,9 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     ``t_ns`` is the ``t_ns`` of the newest gaze sample used; ``state_t_ns`` the ``t_ns`` of the game
     state the prediction was made in (its candidates, the held piece): the newest the predictor had
     received at or before the gaze sample, which on a loaded machine can be older than the newest
-    the game published by then.
+    the game published by then. ``compute_ns`` is the wall time the prediction took, ``cpu_ns`` the
+    CPU time its thread spent on it (``None`` in recordings made before it was added): where they
+    differ, the predictor waited for a core.
     """
 
     action: Literal["pick", "place"]
@@ -330,6 +332,7 @@ class IntentPrediction(Message, frozen=True, kw_only=True):
     compute_ns: Count
     model: str = ""
     state_t_ns: TimeNs | None = None
+    cpu_ns: Count | None = None
 
 
 # --- assistance --------------------------------------------------------------------------------

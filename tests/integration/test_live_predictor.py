@@ -70,6 +70,8 @@ def test_live_predictions_agree_with_offline(model: Path, tmp_path: Path) -> Non
     gaze = [r.message for r in msgs if isinstance(r.message, ScreenGaze)]
     assert {i.action for i in intents} == {"pick", "place"}
     assert {i.model for i in intents} == {"joint"}  # the default live scorer
+    # the thread's CPU time is part of the wall time (the clocks are read in turn: 1 ms of slack)
+    assert all(i.cpu_ns is not None and 0 < i.cpu_ns <= i.compute_ns + 1_000_000 for i in intents)
     # It keeps up: 90 % of the samples predicted, or, where the machine lets one prediction take
     # longer than the gaze period (compute_ns measures what the predictor got of the CPU), 90 %
     # of what that pace allows. Quiet, a prediction takes about 1 ms against a 6.7 ms period.

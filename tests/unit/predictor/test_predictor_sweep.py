@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,33 @@ def test_profile_sweep_is_the_transformer(
         got = sweep.at(s)
         assert got.dtype == expected.dtype
         np.testing.assert_array_equal(got, expected)  # bit for bit: the same floats, sliced
+
+
+@pytest.mark.parametrize("action", ["pick", "place"])
+@pytest.mark.parametrize("joint", [False, True], ids=["paper", "joint"])
+def test_profile_sweep_is_the_transformer_with_gaps_opening_windows(
+    rows: dict[str, RowSet], action: str, joint: bool
+) -> None:
+    """Gaps cut into every channel where some windows of the sweep open, of every length up to
+    longer than a window: the masked leads (and a pick's best partner among masked windows)."""
+    r = rows[action]
+    seg = r.segments.copy()
+    rng = np.random.default_rng(1)
+    length = seg.shape[2]
+    for i in range(len(seg)):
+        for c in range(seg.shape[1]):
+            opens = length - r.window - int(rng.integers(0, r.max_shift + 1))
+            seg[i, c, opens : opens + int(rng.integers(1, r.window + 40))] = np.nan
+    r = dataclasses.replace(r, segments=seg)
+    if action == "pick":
+        features = PickProfile(context=joint).fit(r.X(0))
+    else:
+        features = PlaceProfile(order=joint).fit(r.X(0))
+    test = np.arange(len(r.y))
+    sweep = ProfileSweep.of(r, test, features)
+    assert sweep is not None
+    for s in range(r.max_shift + 1):
+        np.testing.assert_array_equal(sweep.at(s), features.transform(r.X(s, test)))
 
 
 def test_interpolation_takes_the_transformer_path(rows: dict[str, RowSet]) -> None:

@@ -107,6 +107,7 @@ def _prediction(t_ns: int, seq: int) -> IntentPrediction | None:
         predicted_id=predicted,
         compute_ns=50_000,
         model="svm",
+        cpu_ns=40_000 if t_ns // 10_000_000 % 2 else None,  # recordings made before cpu_ns have none
     )
 
 
@@ -176,6 +177,7 @@ def test_accuracy_is_right_from_one_second(report_dir: Path) -> None:
 def test_timing(report_dir: Path) -> None:
     report = json.loads((report_dir / "report.json").read_text())
     assert report["compute_ms"] == {"p50": 0.05, "p99": 0.05, "max": 0.05}
+    assert report["compute_cpu_ms"] == {"p50": 0.04, "p99": 0.04, "max": 0.04}  # those that have it
     assert report["latency_ms"] == {"p50": LATENCY_REAL_MS, "p99": LATENCY_REAL_MS, "max": LATENCY_REAL_MS}
     n = report["predictions"]
     # Every 10 ms in [1, 26) s but when no pick follows, (20, 21.3) and [25, 26) s; place while held:
