@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -142,6 +143,31 @@ def fold_breakdown(recordings: Path, action: str = "place") -> None:
             f"  svm kernel product {k.shape[0]} x {chunk.shape[1]} x {k.shape[1]}: "
             f"{flops / float(np.median(times)) / 1e9:.0f} GFLOP/s (float32, median of 7)"
         )
+        _svm_structure(models["svm"][-1], svm, feats)
+
+
+def _svm_structure(calibrated: Any, svm: Any, feats: np.ndarray) -> None:
+    """Two ways the SVM's product could be cheaper: a low rank of its support vectors (an exact
+    smaller product), and the chunk size of the fast path (its passes over the kernel in cache)."""
+    import predictor.fast as fast
+
+    sv = calibrated.calibrated_classifiers_[0].estimator.support_vectors_
+    s = np.linalg.svd(sv, compute_uv=False)
+    tail = np.sqrt(np.cumsum((s**2)[::-1])[::-1] / np.sum(s**2))
+    beyond = ", ".join(f"{r}: {tail[r]:.3f}" for r in (50, 100, 200, 250) if r < len(tail))
+    print(f"  support vectors {sv.shape}: relative norm beyond the first r singular values ({beyond})")
+    default = fast.CHUNK_ROWS
+    try:
+        for rows in (1024, default):
+            fast.CHUNK_ROWS = rows
+            times = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                svm.proba(feats)
+                times.append(time.perf_counter() - t0)
+            print(f"  svm on {len(feats)} rows in chunks of {rows}: {np.median(times):.2f} s (median of 3)")
+    finally:
+        fast.CHUNK_ROWS = default
 
 
 PARTS = ("whole", "saved", "naive", "reading", "breakdown")

@@ -6,16 +6,18 @@ random windows (seed 0), BLAS on one thread as in the predictor role: a pick of 
 one matching cell each, a place among 24 cells. Prints p50 and p99 of ``--calls`` calls after
 ``--warmup`` calls, per model and action.
 
-    .venv/bin/python benchmarks/bench_online_scorer.py MODEL_DIR [--calls 500] [--warmup 50]
+    .venv/bin/python benchmarks/bench_online_scorer.py [MODEL_DIR] [--calls 500] [--warmup 50]
 
 MODEL_DIR: a ``blockcopy train`` directory holding svm and joint (``blockcopy simulate
---participants 4 --trials 2 --out S`` and ``blockcopy train S --out MODEL_DIR`` make one).
+--participants 4 --trials 2 --out S`` and ``blockcopy train S --out MODEL_DIR`` make one); without
+it one is trained first on a small simulated study (``bench_predictor.train``).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +27,8 @@ from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from bench_predictor import train  # a sibling script: benchmarks/ is the script's path
 
 from predictor.candidates import PickContext, PlaceContext
 from predictor.dataset import Action
@@ -37,11 +41,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("model_dir", type=Path)
+    parser.add_argument("model_dir", nargs="?", type=Path)
     parser.add_argument("--calls", type=int, default=500)
     parser.add_argument("--warmup", type=int, default=50)
     args = parser.parse_args()
-    models, params, _ = load_models(args.model_dir)
+    with tempfile.TemporaryDirectory() as tmp:
+        models, params, _ = load_models(args.model_dir or train(Path(tmp)))
     rng = np.random.default_rng(0)
     cells = tuple(f"cell/{i}" for i in range(24))
     place = PlaceContext(cells, tuple(i % 4 == 0 for i in range(24)), tuple(i % 3 == 0 for i in range(24)))

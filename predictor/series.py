@@ -61,10 +61,17 @@ def fill_zero(d: FloatArray) -> FloatArray:
 
 def fill_hold(d: FloatArray) -> FloatArray:
     """Each gap holds the last valid value before it (along the last axis); a leading gap stays NaN."""
-    idx = np.where(np.isnan(d), 0, np.arange(d.shape[-1]))
+    n = d.shape[-1]
+    if d.size == 0:
+        return np.array(d)
+    idx = np.where(np.isnan(d), 0, np.arange(n))
     np.maximum.accumulate(idx, axis=-1, out=idx)
-    out = np.take_along_axis(d, idx, axis=-1)
-    return out
+    # one gather from the flat array (what take_along_axis does, without building its index grid:
+    # the live predictor calls this at each gaze sample)
+    flat = np.ascontiguousarray(d).reshape(-1, n)
+    idx = idx.reshape(-1, n)
+    idx += np.arange(0, flat.size, n)[:, None]
+    return flat.ravel()[idx].reshape(d.shape)
 
 
 def hold_rows(a: FloatArray) -> FloatArray:

@@ -59,7 +59,8 @@ def test_every_trial_completes_beside_two_busy_loops(tmp_path: Path, scale: int,
 
 
 def watch_heartbeats(info: dict[str, object], role: str, gaps: list[float], stop: threading.Event) -> None:
-    """Record the gaps between ``role``'s heartbeats as this process receives them."""
+    """Record the gaps between ``role``'s heartbeats as this process receives them, and at ``stop``
+    the silence since the last one (a role starved to the end sends none that would close it)."""
     settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]
     clock = SessionClock(int(info["epoch_ns"]), float(info["time_scale"]))  # type: ignore[arg-type]
     last: list[float] = []
@@ -73,6 +74,8 @@ def watch_heartbeats(info: dict[str, object], role: str, gaps: list[float], stop
     with Bus(settings, "observer", clock) as bus:
         bus.subscribe_key(bus.keys.status(role), RoleStatus, on_status)
         stop.wait()
+        if last:
+            gaps.append(time.monotonic() - last[0])
 
 
 def test_a_starved_role_lives_and_a_stopped_one_is_caught(tmp_path: Path) -> None:

@@ -34,6 +34,24 @@ def test_gaps_are_zero_attention_or_filled() -> None:
     assert np.isnan(fill_hold(lead)[0, 0]) and np.isnan(fill_interpolate(lead)[0, 0])
 
 
+@pytest.mark.parametrize("shape", [(7,), (5, 40), (3, 4, 40), (0, 40), (3, 0)])
+def test_fill_hold_is_its_definition(shape: tuple[int, ...]) -> None:
+    """Each sample holds the newest valid value at or before it along the last axis (NaN before the
+    first), for any number of leading axes, float32 and float64 alike."""
+    rng = np.random.default_rng(2)
+    for dtype in (np.float32, np.float64):
+        d = rng.uniform(0, 400, shape).astype(dtype)
+        d[rng.random(shape) < 0.3] = np.nan
+        expected = d.copy()
+        for row in expected.reshape(-1, shape[-1]) if d.size else ():
+            for k in range(1, len(row)):
+                if np.isnan(row[k]):
+                    row[k] = row[k - 1]
+        got = fill_hold(d)
+        assert got.dtype == d.dtype and got.shape == d.shape
+        np.testing.assert_array_equal(got, expected)
+
+
 def test_pick_profile_takes_the_most_attended_partner() -> None:
     own = np.full(W, 0.0)
     far = np.full(W, 500.0)
