@@ -87,6 +87,7 @@ class TrialRunner:
         self._tip_arrived_s = -math.inf  # when the newest tip sample arrived, monotonic seconds
         self._tips_live = False  # a tip sample arrived within HANDLE_HOLD_S
         self._held: list[HandleEvent] = []  # waiting for a tip sample as new as them
+        self._first_wait_s: float | None = None  # when a handle event began waiting for a first tip
         self._predicted: dict[str, str | None] = {}
         self._received: dict[int, int] = {}  # an assistance command's seq: when it arrived
 
@@ -122,7 +123,8 @@ class TrialRunner:
         latencies: the same inputs always give the same events, live and in a replay. It waits
         only while the tip stream is live: once no tip sample has arrived for
         :data:`HANDLE_HOLD_S` of real time (no tip stream, fusion stopped), it is applied with the
-        tip last known. ``now_s``: the monotonic clock; ``now_ns``: the session clock, recorded
+        tip last known. Before the session's first tip sample it waits up to that long for the
+        stream to start. ``now_s``: the monotonic clock; ``now_ns``: the session clock, recorded
         as the time an assistance command arrived.
         """
         now_s = time.monotonic() if now_s is None else now_s
@@ -135,14 +137,24 @@ class TrialRunner:
                 self._tip_arrived_s = now_s
         self._tips_live = now_s - self._tip_arrived_s < HANDLE_HOLD_S
         ordered = sorted([*self._held, *inputs], key=lambda m: (m.t_ns, isinstance(m, HandleEvent)))
+        hold = self._tips_live or self._starting(ordered, now_s)
         self._held = []
         for msg in ordered:
-            if isinstance(msg, HandleEvent) and (
-                self._held or (self._tips_live and msg.t_ns > self._tip_horizon_ns)
-            ):
+            if isinstance(msg, HandleEvent) and (self._held or (hold and msg.t_ns > self._tip_horizon_ns)):
                 self._held.append(msg)
             else:
                 self._apply(msg)
+
+    def _starting(self, pending: Sequence[Input], now_s: float) -> bool:
+        """Whether handle events wait for a tip stream that has not started yet: before the first
+        tip sample of the session, up to :data:`HANDLE_HOLD_S` after the first event began to wait
+        (a fast replay can send the first press before fusion's first tip has arrived)."""
+        if self._tip_arrived_s > -math.inf or not any(isinstance(m, HandleEvent) for m in pending):
+            self._first_wait_s = None
+            return False
+        if self._first_wait_s is None:
+            self._first_wait_s = now_s
+        return now_s - self._first_wait_s < HANDLE_HOLD_S
 
     def _apply(self, msg: Input) -> None:
         if isinstance(msg, TipPosition):

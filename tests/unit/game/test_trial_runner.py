@@ -56,11 +56,25 @@ def test_a_handle_event_is_applied_once_the_tip_stream_falls_silent() -> None:
     assert kinds(events) == ["pick"]  # with the tip last known
 
 
-def test_with_no_tip_stream_a_handle_event_is_applied_at_once() -> None:
+def test_with_no_tip_stream_a_handle_event_waits_for_it_to_start_then_is_applied() -> None:
     run, events = runner()
     run.feed([press(100 * MS, "trigger_down", 0)], now_s=0.0)
+    run.feed([], now_s=HANDLE_HOLD_S / 2)
+    assert len(run._held) == 1  # the tip stream may not have started yet
+    run.feed([], now_s=HANDLE_HOLD_S + 0.01)
     assert [e.kind for e in events] == ["trial_start"]  # no tip known: nothing to pick, nothing held
     assert run._held == []
+
+
+def test_a_press_before_the_first_tip_sample_is_decided_with_the_tip_of_its_moment() -> None:
+    """A fast replay can deliver the first press before fusion's first tip: the press waits."""
+    run, events = runner()
+    assert run.engine is not None
+    stock = run.engine.layout.stock_centres_mm[1]
+    run.feed([press(100 * MS, "trigger_down", 0)], now_s=0.0)
+    assert kinds(events) == []
+    run.feed([tip(90 * MS, stock), tip(110 * MS, stock)], now_s=0.1)
+    assert kinds(events) == ["pick"]
 
 
 def matching_cell(run: TrialRunner) -> tuple[int, int]:
