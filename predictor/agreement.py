@@ -59,7 +59,8 @@ def offline_agreement(recording: Path, model_dir: Path, model: str | None = None
         if action != intent.action:
             continue
         same_action += 1
-        end = series.index_at(intent.t_ns) + w  # in the padded array
+        # the window ends at the prediction's own gaze sample (in the padded array)
+        end = series.nearest_index(intent.t_ns) + w
         windows = {oid: padded[end - w + 1 : end + 1, series.columns[oid]] for oid in series.object_ids}
         context = rules.pick(state) if state.held is None else rules.place(state, state.held.block_type)
         probabilities = scorers[action].probabilities(context, windows)

@@ -109,6 +109,13 @@ class TrialSeries:
         """The newest grid point at or before ``t_ns`` (the window ends there, just before the action)."""
         return int(np.searchsorted(self.t_ns, t_ns, side="right")) - 1
 
+    def nearest_index(self, t_ns: int) -> int:
+        """The grid point nearest ``t_ns``: a sample's own point. The grid is rounded to whole ns
+        from the first sample, the samples from their own start, so a sample can fall 1 ns before
+        its grid point, where :meth:`index_at` would name the point before."""
+        half_ns = round(0.5e9 / self.rate_hz)
+        return min(max(self.index_at(t_ns + half_ns), 0), len(self.t_ns) - 1)
+
 
 @dataclass(frozen=True)
 class Episode:

@@ -68,10 +68,21 @@ class LivePredictor:
     def __init__(self, scorers: Mapping[str, OnlineScorer], rules: BlockCopyRules | None = None):
         self.scorers = dict(scorers)
         self.rules = rules or BlockCopyRules()
-        window = next(iter(self.scorers.values())).params.window
+        params = next(iter(self.scorers.values())).params
+        window = params.window
         self.rings = DistanceRings(window)
+        #: the gaze's nominal period (session time): a longer silence is a gap of lost samples
+        self.period_ns = 1e9 / params.rate_hz
+        self._last_gaze_ns: int | None = None
         self.states: deque[GameState] = deque()
         self._trial: int | None = None
+        self._rings_key: tuple[int, tuple[str, ...]] | None = None
+        # Gaze samples that came before the trial's objects did, each with the state it came in
+        # (or, if none had come, the first to come after it): the recording keeps them. When the
+        # objects come, each is paired again, as the offline grid pairs it: with the newest state
+        # at or before it, now that more are in; else with that state (without objects: no
+        # distance; the first state, for a sample before every state).
+        self._early: deque[list[Any]] = deque(maxlen=window)
 
     @property
     def state(self) -> GameState | None:
@@ -82,6 +93,9 @@ class LivePredictor:
             self.states.clear()
             self._trial = state.trial
         self.states.append(state)
+        for early in self._early:
+            if early[1] is None:
+                early[1] = state
         while self.states and state.t_ns - self.states[0].t_ns > self.STATE_HISTORY_NS:
             self.states.popleft()
 
@@ -92,18 +106,43 @@ class LivePredictor:
                 return state
         return self.states[0] if self.states else None
 
+    def _push(self, state: GameState, ids: tuple[str, ...], gaze: ScreenGaze) -> None:
+        """One sample into the history. Samples lost before it (a silence of more than 1.5
+        periods) enter as gaps, one per period, so that the window stays ``window_s`` long: the
+        offline grid has a NaN point wherever no sample is within half a period."""
+        if self._last_gaze_ns is not None:
+            silence = gaze.t_ns - self._last_gaze_ns
+            if silence > 1.5 * self.period_ns:
+                lost = min(round(silence / self.period_ns) - 1, self.rings.window)
+                for _ in range(lost):
+                    self.rings.push(np.full(len(ids), np.nan))
+        self._last_gaze_ns = gaze.t_ns
+        self.rings.push(gaze_distances(state, ids, gaze))
+
     def on_gaze(self, gaze: ScreenGaze, predict: bool = True) -> IntentPrediction | None:
         """Take in one gaze sample; return the prediction for it (unless ``predict`` is false: a
         backlogged role still feeds every sample into the history but predicts only the newest)."""
         state = self.state_at(gaze.t_ns)
-        if state is None or not state.running or not state.objects:
+        if state is None or not state.objects:
+            self._early.append([gaze, state])
             return None
         t0, cpu0 = time.perf_counter_ns(), time.thread_time_ns()
         ids = tuple(o.id for o in state.objects)
-        if ids != self.rings.ids:
+        if (state.trial, ids) != self._rings_key:
+            # a new trial (or layout) starts an empty history, as its recording starts one
+            self._rings_key = (state.trial, ids)
             self.rings.reset(ids)
-        self.rings.push(gaze_distances(state, ids, gaze))
-        if not predict:
+            self._last_gaze_ns = None
+            for early, came_in in self._early:
+                paired = self.state_at(early.t_ns) or state
+                if paired.t_ns > early.t_ns and came_in is not None:
+                    paired = came_in
+                self._push(paired, ids, early)
+            self._early.clear()
+        # every sample of the trial enters the history, also before the game runs (as the
+        # recording has them); predictions are made only while it runs
+        self._push(state, ids, gaze)
+        if not predict or not state.running:
             return None
         action = "pick" if state.held is None else "place"
         context: Any = (

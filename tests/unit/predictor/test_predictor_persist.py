@@ -12,16 +12,8 @@ import skops.io as sio
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from predictor.cli import train_main
 from predictor.errors import ModelFileError
 from predictor.persist import MANIFEST, load_models
-
-
-@pytest.fixture(scope="module")
-def model_dir(study: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("model")
-    assert train_main([study], out) == 0
-    return out
 
 
 def _copy(src: Path, dst: Path) -> Path:
