@@ -17,7 +17,9 @@ import pytest
 
 from predictor.agreement import offline_agreement
 from predictor.dataset import load_trial
+from predictor.live import GazeGrid
 from predictor.role import load_live_predictor
+from predictor.series import grid_ns, resample
 from runtime.keys import FUSION_GAZE, GAME_EVENTS, GAME_STATE, INTENT_PICK, INTENT_PLACE, SessionKeys
 from runtime.messages import GameEvent, GameState, IntentPrediction, ScreenGaze
 from runtime.recording import SESSION_METADATA, RecordingWriter, read_messages
@@ -115,3 +117,51 @@ def test_a_new_trial_starts_an_empty_history(study: Path, model_dir: Path) -> No
             predictor.on_state(state)
         for gaze in streams.gaze[1:200]:
             predictor.on_gaze(gaze)
+
+
+def _stream(rng: np.random.Generator, n: int, jitter_ns: float) -> list[ScreenGaze]:
+    """``n`` samples at 75 Hz from a start between whole ns, each ``jitter_ns`` off at random,
+    some lost, some invalid (single ones and blinks)."""
+    k = np.arange(n)
+    t = np.round(5e9 + 0.37 + k * NS / 75 + rng.uniform(-jitter_ns, jitter_ns, n)).astype(np.int64)
+    keep = rng.random(n) > 0.03
+    keep[50:58] = False  # a burst of lost samples
+    valid = rng.random(n) > 0.05
+    valid[200:230] = False  # a blink
+    xy = np.cumsum(rng.normal(0, 20, (n, 2)), axis=0)
+    return [
+        ScreenGaze(
+            t_ns=int(t[i]),
+            seq=i,
+            x_mm=float(xy[i, 0]) if valid[i] else None,
+            y_mm=float(xy[i, 1]) if valid[i] else None,
+            valid=bool(valid[i]),
+            on_screen=True,
+        )
+        for i in range(n)
+        if keep[i]
+    ]
+
+
+@pytest.mark.parametrize("jitter_ns", [0.0, 300_000.0, 2_000_000.0])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_gaze_grid_ends_as_the_offline_one(seed: int, jitter_ns: float) -> None:
+    gaze = _stream(np.random.default_rng(seed), 600, jitter_ns)
+    grid = GazeGrid(75.0)
+    points: dict[int, tuple[int, tuple[float, float] | None]] = {}
+    newest: list[tuple[int, int]] = []
+    for g in gaze:
+        made = grid.add(g)
+        points.update({k: (t, xy) for k, t, xy in made})
+        newest.append((g.t_ns, max(points)))
+    t = np.array([g.t_ns for g in gaze])
+    xy = np.array([(g.x_mm, g.y_mm) if g.valid else (np.nan, np.nan) for g in gaze], dtype=np.float64)
+    offline_t = grid_ns(int(t[0]), int(t[-1]), 75.0)
+    offline = resample(t, xy, offline_t)
+    assert [points[k][0] for k in range(len(offline_t))] == offline_t.tolist()
+    live = np.array([points[k][1] or (np.nan, np.nan) for k in range(len(offline_t))])
+    np.testing.assert_array_equal(np.isnan(live), np.isnan(offline))
+    np.testing.assert_allclose(live, offline, rtol=0, atol=1e-9, equal_nan=True)
+    # each sample's newest point is the one nearest it
+    for sample_ns, k in newest:
+        assert abs(points[k][0] - sample_ns) <= grid.close_ns < abs(grid.point_ns(k + 1) - sample_ns)
