@@ -75,6 +75,8 @@ class GazeGrid:
         grid = grid_ns(0, 1_000_000_000, rate_hz)
         self.close_ns = float(np.median(np.diff(grid))) / 2  # resample's half grid period
         self.gap_ns = 1.5 * self.step_ns  # resample's 1.5 sample periods (the nominal one here)
+        #: samples ignored for being no newer than the one before (the stream is time-ordered)
+        self.out_of_order = 0
         self.reset()
 
     def reset(self) -> None:
@@ -92,6 +94,7 @@ class GazeGrid:
         points it makes or changes, oldest first, as ``(k, t_ns, (x, y) or None for a gap)``."""
         t = gaze.t_ns
         if self._last_ns is not None and t <= self._last_ns:
+            self.out_of_order += 1
             return []
         self._last_ns = t
         if self.anchor_ns is None:

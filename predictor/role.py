@@ -68,7 +68,18 @@ def main(ctx: RoleContext) -> int:
                 # Samples that came together (a burst from a loaded machine) are all predicted;
                 # only those already stale next to the newest are skipped, to catch up.
                 fresh = msg.t_ns >= newest_ns - stale_ns
+                out_of_order = predictor.grid.out_of_order
                 prediction = predictor.on_gaze(msg, predict=fresh)
+                if predictor.grid.out_of_order > out_of_order:
+                    # not put on the grid: no newer than the sample before it
+                    bus.count("gaze_out_of_order")
+                    if out_of_order == 0:
+                        log.warning(
+                            "gaze sample seq %d at %d ns is no newer than the one before: "
+                            "left out of the history (counted as gaze_out_of_order)",
+                            msg.seq,
+                            msg.t_ns,
+                        )
                 if not fresh:
                     bus.count("predictions_skipped_behind")
                 if prediction is not None:

@@ -165,3 +165,14 @@ def test_the_gaze_grid_ends_as_the_offline_one(seed: int, jitter_ns: float) -> N
     # each sample's newest point is the one nearest it
     for sample_ns, k in newest:
         assert abs(points[k][0] - sample_ns) <= grid.close_ns < abs(grid.point_ns(k + 1) - sample_ns)
+
+
+def test_a_sample_older_than_the_last_is_counted_and_left_out() -> None:
+    grid = GazeGrid(75.0)
+    first = ScreenGaze(t_ns=NS, seq=0, x_mm=1.0, y_mm=2.0, valid=True, on_screen=True)
+    assert [(k, xy) for k, _, xy in grid.add(first)] == [(0, (1.0, 2.0))]
+    again = msgspec.structs.replace(first, seq=1, x_mm=50.0)
+    assert grid.add(again) == [] and grid.add(msgspec.structs.replace(again, t_ns=NS - 5)) == []
+    assert grid.out_of_order == 2
+    later = msgspec.structs.replace(first, seq=2, t_ns=NS + NS // 75, x_mm=3.0)
+    assert [(k, xy) for k, _, xy in grid.add(later)] == [(1, (3.0, 2.0))]
