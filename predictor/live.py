@@ -70,8 +70,11 @@ class GazeGrid:
     the offline one, and the newest is the best the samples so far allow.
     """
 
-    def __init__(self, rate_hz: float) -> None:
+    def __init__(self, rate_hz: float, window: int) -> None:
         self.step_ns = 1e9 / rate_hz
+        #: the points a sample makes reach back at most this many (older ones would be out of
+        #: the window: a silence, or a jump of the clock, costs no more than a window)
+        self.window = window
         grid = grid_ns(0, 1_000_000_000, rate_hz)
         self.close_ns = float(np.median(np.diff(grid))) / 2  # resample's half grid period
         self.gap_ns = 1.5 * self.step_ns  # resample's 1.5 sample periods (the nominal one here)
@@ -82,7 +85,7 @@ class GazeGrid:
     def reset(self) -> None:
         self.anchor_ns: int | None = None
         self.next_k = 0
-        self._last_ns: int | None = None
+        self.last_ns: int | None = None
         self._valid: deque[tuple[int, float, float]] = deque()
 
     def point_ns(self, k: int) -> int:
@@ -93,10 +96,10 @@ class GazeGrid:
         """Take in one sample (in time order: an older one than the last is ignored); the grid
         points it makes or changes, oldest first, as ``(k, t_ns, (x, y) or None for a gap)``."""
         t = gaze.t_ns
-        if self._last_ns is not None and t <= self._last_ns:
+        if self.last_ns is not None and t <= self.last_ns:
             self.out_of_order += 1
             return []
-        self._last_ns = t
+        self.last_ns = t
         if self.anchor_ns is None:
             self.anchor_ns = t
         # the newest point: the one nearest the sample
@@ -115,6 +118,7 @@ class GazeGrid:
             self._valid.append((t, gaze.x_mm, gaze.y_mm))
         while self._valid and self._valid[0][0] < t - 4 * self.step_ns:
             self._valid.popleft()
+        lo = max(lo, hi - self.window + 1)
         out = [(k, g, self._value(g)) for k in range(lo, hi + 1) for g in (self.point_ns(k),)]
         self.next_k = max(self.next_k, hi + 1)
         return out
@@ -153,13 +157,18 @@ class LivePredictor:
 
     #: Game states kept to pair late gaze samples with (seconds of session time).
     STATE_HISTORY_NS = 2_000_000_000
+    #: A gaze sample this much older than the newest is a restarted clock (or the newest was a
+    #: glitch): the history starts again from it, rather than leave every later sample out.
+    CLOCK_BACK_NS = 1_000_000_000
 
     def __init__(self, scorers: Mapping[str, OnlineScorer], rules: BlockCopyRules | None = None):
         self.scorers = dict(scorers)
         self.rules = rules or BlockCopyRules()
         params = next(iter(self.scorers.values())).params
         self.rings = DistanceRings(params.window)
-        self.grid = GazeGrid(params.rate_hz)
+        self.grid = GazeGrid(params.rate_hz, params.window)
+        #: times the gaze clock went back by more than CLOCK_BACK_NS (a new history each time)
+        self.clock_restarts = 0
         self.states: deque[GameState] = deque()
         self._trial: int | None = None
         self._rings_key: tuple[int, tuple[str, ...]] | None = None
@@ -208,9 +217,12 @@ class LivePredictor:
         return min(oldest, key=lambda s: s.t_ns) if oldest else fallback
 
     def _take(self, gaze: ScreenGaze, ids: tuple[str, ...], fallback: GameState) -> None:
+        last = self.grid.last_ns
+        if last is not None and gaze.t_ns < last - self.CLOCK_BACK_NS:
+            self.clock_restarts += 1
+            self.grid.reset()
+            self.rings.reset(ids)
         for k, t_ns, xy in self.grid.add(gaze):
-            if k < self.rings.count - self.rings.window:
-                continue  # a silence longer than the window: only its newest points matter
             self.rings.write(k, self._distances(self._state_for(t_ns, fallback), ids, xy))
 
     def _distances(

@@ -68,8 +68,17 @@ def main(ctx: RoleContext) -> int:
                 # Samples that came together (a burst from a loaded machine) are all predicted;
                 # only those already stale next to the newest are skipped, to catch up.
                 fresh = msg.t_ns >= newest_ns - stale_ns
-                out_of_order = predictor.grid.out_of_order
+                out_of_order, restarts = predictor.grid.out_of_order, predictor.clock_restarts
                 prediction = predictor.on_gaze(msg, predict=fresh)
+                if predictor.clock_restarts > restarts:
+                    bus.count("gaze_clock_restarts")
+                    log.warning(
+                        "gaze sample seq %d at %d ns is over %.1f s older than the newest: "
+                        "the distance history starts again from it",
+                        msg.seq,
+                        msg.t_ns,
+                        predictor.CLOCK_BACK_NS / 1e9,
+                    )
                 if predictor.grid.out_of_order > out_of_order:
                     # not put on the grid: no newer than the sample before it
                     bus.count("gaze_out_of_order")

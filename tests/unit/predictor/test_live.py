@@ -147,7 +147,7 @@ def _stream(rng: np.random.Generator, n: int, jitter_ns: float) -> list[ScreenGa
 @pytest.mark.parametrize("seed", range(3))
 def test_the_gaze_grid_ends_as_the_offline_one(seed: int, jitter_ns: float) -> None:
     gaze = _stream(np.random.default_rng(seed), 600, jitter_ns)
-    grid = GazeGrid(75.0)
+    grid = GazeGrid(75.0, 300)
     points: dict[int, tuple[int, tuple[float, float] | None]] = {}
     newest: list[tuple[int, int]] = []
     for g in gaze:
@@ -168,7 +168,7 @@ def test_the_gaze_grid_ends_as_the_offline_one(seed: int, jitter_ns: float) -> N
 
 
 def test_a_sample_older_than_the_last_is_counted_and_left_out() -> None:
-    grid = GazeGrid(75.0)
+    grid = GazeGrid(75.0, 300)
     first = ScreenGaze(t_ns=NS, seq=0, x_mm=1.0, y_mm=2.0, valid=True, on_screen=True)
     assert [(k, xy) for k, _, xy in grid.add(first)] == [(0, (1.0, 2.0))]
     again = msgspec.structs.replace(first, seq=1, x_mm=50.0)
@@ -176,3 +176,26 @@ def test_a_sample_older_than_the_last_is_counted_and_left_out() -> None:
     assert grid.out_of_order == 2
     later = msgspec.structs.replace(first, seq=2, t_ns=NS + NS // 75, x_mm=3.0)
     assert [(k, xy) for k, _, xy in grid.add(later)] == [(1, (3.0, 2.0))]
+
+
+def test_a_glitch_in_the_gaze_clock_costs_no_more_than_a_window(study: Path, model_dir: Path) -> None:
+    """A sample stamped an hour ahead makes at most a window of gaps, and the samples after it,
+    back on the clock, start a new history instead of being left out for an hour."""
+    predictor = load_live_predictor(model_dir, "joint")
+    _, streams = load_trial(study / "P00" / "trial1.mcap")
+    for state in streams.states[:40]:
+        predictor.on_state(state)
+    gaze = [g for g in streams.gaze[:120] if g.valid]
+    for g in gaze[:60]:
+        predictor.on_gaze(g)
+    ahead = msgspec.structs.replace(gaze[60], t_ns=gaze[60].t_ns + 3600 * NS)
+    assert predictor.on_gaze(ahead) is not None
+    assert predictor.rings.count - 1 == predictor.grid.next_k - 1 > 3600 * 75
+    made = [predictor.on_gaze(g) for g in gaze[61:]]
+    assert predictor.clock_restarts == 1 and predictor.grid.out_of_order == 0
+    assert all(p is not None for p in made)
+    valid = ~np.isnan(np.array(list(predictor.rings.windows().values())))
+    # the new history: only the points since the restart, the newest a sample
+    since = predictor.grid.next_k
+    assert since <= (gaze[-1].t_ns - gaze[61].t_ns) * 75 / NS + 2
+    assert valid[:, -1].all() and valid[:, :-since].sum() == 0 and valid[:, -since:].any()
