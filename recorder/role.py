@@ -38,8 +38,12 @@ from runtime.scene import LIVE_LOG_TIME, SceneBuilder
 
 log = logging.getLogger(__name__)
 
-#: Samples queued between zenoh's callback and the writer (about half a second at 40,000/s).
-INBOX_SIZE = 20_000
+#: Samples queued between zenoh's callback and the writer: 10 s at 40,000/s, about 50 s of a
+#: session at time scale 20 (7,500/s), minutes at 1x. A session's messages average about 750
+#: bytes (a game state is 4 KB), so a full queue is about 300 MB (docs/performance.md).
+#: A writer starved of CPU falls seconds behind; a small queue then blocked the callback, and the
+#: push-back stalled every stream in the router behind it (the game got no tip for seconds).
+INBOX_SIZE = 400_000
 #: The longest the writer works through the queue before it looks at controls and stop again.
 DRAIN_SLICE_S = 0.05
 #: Samples taken from the queue at once (the slice's time is checked between batches).
@@ -246,9 +250,9 @@ class LiveScene:
 
 
 def main(ctx: RoleContext) -> int:
-    # Bounded: when the writer falls behind, the zenoh callback blocks, which pushes back through
-    # the transport to the publishers (congestion control BLOCK) instead of growing without limit
-    # and losing the backlog if the recorder is stopped.
+    # Bounded: when the writer falls far behind (INBOX_SIZE), the zenoh callback blocks, which
+    # pushes back through the transport to the publishers (congestion control BLOCK) instead of
+    # growing without limit and losing the backlog if the recorder is stopped.
     inbox: Inbox[tuple[str, bytes, int]] = Inbox(bound=INBOX_SIZE, when_full="block")
     recorder = Recorder(ctx)
     meter = RateMeter(ctx.info.time_scale)

@@ -68,6 +68,10 @@ class SessionFailed(Exception):
     """The session could not complete; the message says why."""
 
 
+class SessionTimedOut(SessionFailed):
+    """What the session waited for did not come (:meth:`Launcher.wait_until`)."""
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -305,7 +309,7 @@ class Launcher:
                 > self.desk.progress_since(since() if since is not None else start) + timeout_s
             ):
                 idle = " without progress" if since is not None else ""
-                raise SessionFailed(f"timed out after {timeout_s:.0f} s{idle} waiting for {what}")
+                raise SessionTimedOut(f"timed out after {timeout_s:.0f} s{idle} waiting for {what}")
             asleep = time.monotonic()
             time.sleep(POLL_S)
             woke = time.monotonic()
@@ -579,8 +583,10 @@ class Launcher:
                     f"trial {name} to complete",
                     since=lambda: self.board.progress_at["placements"],
                 )
-            except SessionFailed as err:
-                raise SessionFailed(f"{err} ({self._stall_report(limit_s)})") from None
+            except SessionTimedOut as err:  # not a role that died or hung: that says why itself
+                raise SessionTimedOut(
+                    f"{err} ({self._stall_report(limit_s)}){self._players_report()}"
+                ) from None
         else:
             duration_s = cfg.session.duration_s or 10.0
             end_ns = start_ns + int(duration_s * 1e9)
@@ -674,6 +680,26 @@ class Launcher:
         idle = [(who, age) for who, age in b.stalled(time.monotonic(), limit_s / 2) if who != "launcher"]
         what = ", ".join(f"{who} for {age:.0f} s" for who, age in idle) or "every role kept sending"
         return f"placed {b.placed}/{b.to_place}; no progress from {what}"
+
+    def _players_report(self) -> str:
+        """What the game and the participant last said of themselves: their detail and counters
+        (a participant's replans and delays say why nothing is placed), and the participant log's
+        last lines."""
+        lines = []
+        for role in ("game", "participant"):
+            status = self.board.status.get(role)
+            if status is None:
+                continue
+            counts = {
+                k: v
+                for k, v in sorted(status.counters.items())
+                if v and not k.startswith(("sent:", "received:"))
+            }
+            lines.append(f"{role} ({status.state}, {status.detail or 'no detail'}): {counts}")
+        proc = self.procs.get("participant")
+        if proc is not None and (tail := proc.tail(6)):
+            lines.append(f"last lines of {proc.log_path}:\n{tail}")
+        return "".join(f"\n  {line}" for line in lines)
 
     def _trial_complete(self, index: int) -> bool:
         try:

@@ -36,4 +36,7 @@ def test_a_trial_that_stops_placing_fails_naming_the_placements(tmp_path: Path) 
     assert result.returncode != 0
     assert "without progress waiting for trial trial1 to complete" in result.stderr, result.stderr[-2000:]
     assert "placed 0/19; no progress from placements" in result.stderr, result.stderr[-2000:]
-    assert "launcher" not in result.stderr.split("no progress from")[-1]
+    stalled = result.stderr.split("no progress from")[-1]
+    assert "launcher" not in stalled.splitlines()[0]
+    # the report says what the participant was doing: planning picks that the game never saw
+    assert "\n  participant (" in stalled and "picks_planned" in stalled, stalled
