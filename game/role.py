@@ -97,7 +97,10 @@ class GameRole:
             if clock.now_ns() >= ticker.next_ns:
                 t_ns = ticker.wait()
                 self.runner.step(t_ns)
-                pending.append(self.runner.state(t_ns))
+                state = self.runner.state(t_ns)
+                pending.append(state)
+                if state.tip_t_ns is not None:  # how old the hand is that the game shows
+                    self.bus.note_behind(clock.now_ns() - state.tip_t_ns)
             if pending and time.monotonic() - published_s >= wake_s:
                 self.display.offer(self.states.publish_many(pending)[-1])
                 pending, published_s = [], time.monotonic()

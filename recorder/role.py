@@ -325,6 +325,8 @@ def drain(
     """Write everything queued; with ``timeout_s``, first wait that long for something to arrive."""
     deadline = time.monotonic() + DRAIN_SLICE_S
     batch = inbox.take(timeout_s, limit=DRAIN_BATCH)
+    if batch:  # how long what is written now waited in the queue (the pace reads it)
+        bus.note_behind(bus.clock.now_ns() - batch[0][2])
     while batch:
         for key, payload, recv_ns in batch:
             fault = recorder.write(key, payload, recv_ns)

@@ -288,6 +288,7 @@ class Bus:
         self.rates_hz: dict[str, float] = {}
         self.state = "starting"
         self.detail = ""
+        self._behind_ns = 0
         self._faults = RateLimitedLog(log)
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -388,6 +389,12 @@ class Bus:
         self.count(kind)
         self._faults.warn(kind, text)
 
+    def note_behind(self, behind_ns: int) -> None:
+        """How far behind the session clock (ns) what the main loop acts on now is: the most since
+        the last heartbeat goes out with it (``RoleStatus.behind_ms``, read by the pace)."""
+        if behind_ns > self._behind_ns:
+            self._behind_ns = behind_ns
+
     def set_state(self, state: str, detail: str = "") -> None:
         self.state, self.detail = state, detail
         self.send_status()
@@ -395,6 +402,7 @@ class Bus:
     def send_status(self) -> None:
         with self._lock:
             counters = dict(self.counters)
+        behind_ns, self._behind_ns = self._behind_ns, 0
         msg = RoleStatus(
             t_ns=self.clock.now_ns(),
             seq=self._status_seq,
@@ -406,6 +414,7 @@ class Bus:
             detail=self.detail,
             loop_age_ms=int(1000 * self.loop_age_s()),
             beat_lag_ms=int(1000 * self._beat_lag.value()),
+            behind_ms=min(behind_ns // 1_000_000, 2**31),
         )
         self._status_seq += 1
         with contextlib.suppress(zenoh.ZError):

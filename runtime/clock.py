@@ -37,9 +37,16 @@ class SessionClock:
     offset_ns: int = 0
     _floor_ns: int = field(default=_NEVER, init=False, repr=False, compare=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False, compare=False)
+    # (epoch_ns, time_scale) as one value, read in one step: a reader between the two fields of a
+    # change would see a new epoch at the old scale, a jump ahead the clock would then hold at
+    _rate: tuple[int, float] = field(default=(0, 1.0), init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self._rate = (self.epoch_ns, self.time_scale)
 
     def now_ns(self) -> int:
-        t = int((self.source_ns() + self.offset_ns - self.epoch_ns) * self.time_scale)
+        epoch_ns, scale = self._rate
+        t = int((self.source_ns() + self.offset_ns - epoch_ns) * scale)
         with self._lock:
             if t < self._floor_ns:
                 return self._floor_ns
@@ -54,15 +61,40 @@ class SessionClock:
                 self._floor_ns = _NEVER
             self.offset_ns = offset_ns
 
+    def rescale(self, time_scale: float) -> int:
+        """Run at ``time_scale`` from now on, the session time going on from where it is; return
+        the new epoch (:meth:`set_rate` on every other clock of the session makes the same change).
+        The launcher's pace (:mod:`runtime.pace`) does this on its own clock."""
+        with self._lock:
+            host_ns = self.source_ns() + self.offset_ns
+            old_epoch_ns, old_scale = self._rate
+            epoch_ns = host_ns - round((host_ns - old_epoch_ns) * old_scale / time_scale)
+        self.set_rate(epoch_ns, time_scale)
+        return epoch_ns
+
+    def set_rate(self, epoch_ns: int, time_scale: float) -> None:
+        """Take the launcher's new epoch and scale (:meth:`rescale`). Applied after the launcher's
+        change (a message takes its time), a slower rate would read earlier than the old one
+        did: the clock holds until it has caught up, as for a re-measured offset."""
+        with self._lock:
+            self._rate = (epoch_ns, time_scale)
+            self.epoch_ns, self.time_scale = epoch_ns, time_scale
+
     def to_host_ns(self, session_ns: int) -> int:
         """The local source's reading at session time ``session_ns``."""
-        return self.epoch_ns - self.offset_ns + int(session_ns / self.time_scale)
+        epoch_ns, scale = self._rate
+        return epoch_ns - self.offset_ns + int(session_ns / scale)
 
     def sleep_until(self, session_ns: int) -> None:
-        """Sleep until the session clock reads ``session_ns`` (returns at once if it has)."""
-        delay_s = (self.to_host_ns(session_ns) - self.source_ns()) / 1e9
-        if delay_s > 0:
-            time.sleep(delay_s)
+        """Sleep until the session clock reads ``session_ns`` (returns at once if it has); a
+        change of rate while asleep (:meth:`set_rate`) is taken into account within 0.1 s."""
+        rate = self._rate
+        end_s = time.monotonic() + (self.to_host_ns(session_ns) - self.source_ns()) / 1e9
+        while (left_s := end_s - time.monotonic()) > 0:
+            time.sleep(min(left_s, 0.1))
+            if self._rate is not rate:
+                rate = self._rate
+                end_s = time.monotonic() + (self.to_host_ns(session_ns) - self.source_ns()) / 1e9
 
 
 @dataclass

@@ -80,6 +80,13 @@ class SessionSection:
     session_id: str | None = field(default=None, metadata=doc("key-safe session id; default: generated"))
     output_dir: str = field(default="recordings", metadata=doc("where recordings go (relative to cwd)"))
     time_scale: float = field(default=1.0, metadata=doc("run N times faster than real time", gt=0, le=100))
+    adaptive_time_scale: bool = field(
+        default=True,
+        metadata=doc(
+            "with the simulated participant: lower the time scale (to 1 at least) while the live loop"
+            " falls behind on a loaded machine, and raise it back (runtime/pace.py)"
+        ),
+    )
     duration_s: float | None = field(
         default=None,
         metadata=doc("session length in session seconds, for sessions without a game", gt=0, le=86400),

@@ -43,6 +43,7 @@ from runtime.messages import (
     SessionEvent,
     SessionEventKind,
 )
+from runtime.pace import Pace
 from runtime.role import SessionInfo
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
@@ -142,6 +143,10 @@ class Launcher:
         self.restarts: dict[str, int] = {}
         self.trial_command: Callable[[str], SessionControl] | None = None
         self.judge = HangJudge(s.hang_timeout_s)
+        # the pace of a simulated session at a high time scale (runtime/pace.py)
+        simulated = config.roles.participant is not None and config.roles.game is not None
+        self.pace = Pace(s.time_scale, s.adaptive_time_scale and simulated and s.duration_s is None)
+        self._pace_sent = 0.0
         self.desk = ExperimenterDesk(self._send_trial_command, self._record_request, time.monotonic)
 
     # --- processes ---
@@ -286,7 +291,34 @@ class Launcher:
 
     # --- bus callbacks (zenoh's thread: short) ---
     def on_status(self, msg: RoleStatus) -> None:
-        self.board.update_status(msg, time.monotonic())
+        now = time.monotonic()
+        self.board.update_status(msg, now)
+        self.pace.note(msg.role, msg.behind_ms, now)
+
+    def keep_pace(self) -> None:
+        """Change the time scale when the pace says so (runtime/pace.py), and tell every role the
+        one in force again each second while it is not the configured one (a role started since)."""
+        if self.control is None:
+            return
+        now = time.monotonic()
+        change = self.pace.step(now)
+        nominal = self.pace.scale == self.config.session.time_scale
+        if change is None and (nominal or now - self._pace_sent < 1.0):
+            return
+        if change is not None:
+            old, new, why = change
+            self.clock.rescale(new)
+            self.publish_event("time_scale", detail=f"{old:g} -> {new:g}: {why}")
+            log.info("time scale %g -> %g: %s", old, new, why)
+        self._pace_sent = now
+        self.send(
+            SessionControl(
+                t_ns=self.clock.now_ns(),
+                command="time_scale",
+                time_scale=self.clock.time_scale,
+                epoch_ns=self.clock.epoch_ns,
+            )
+        )
 
     def on_state(self, msg: GameState) -> None:
         self.board.update_game(msg)
@@ -301,6 +333,7 @@ class Launcher:
         start = time.monotonic()
         while not predicate():
             self.check_processes()
+            self.keep_pace()
             self.desk.serve()
             if self.interrupted.is_set():
                 raise KeyboardInterrupt

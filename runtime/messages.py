@@ -424,6 +424,8 @@ SessionEventKind: TypeAlias = Literal[
     "trial_redo",
     "aborted",
     "annotation",
+    # the pace changed the time scale (``detail``: from, to and why; runtime/pace.py)
+    "time_scale",
 ]
 
 
@@ -474,6 +476,10 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     detail: str = ""
     loop_age_ms: Count = 0
     beat_lag_ms: Count = 0
+    #: how far behind the session clock what the role acts on was, at most since the last heartbeat
+    #: (session ms): the game's newest tip, the participant's newest picture of the game; what the
+    #: launcher's pace (:mod:`runtime.pace`) slows a loaded session by
+    behind_ms: Count = 0
 
 
 class SessionControl(Message, frozen=True, kw_only=True):
@@ -484,15 +490,27 @@ class SessionControl(Message, frozen=True, kw_only=True):
     ``pause_trial`` and ``resume_trial`` hold and continue the game (and the simulated
     participant); ``abandon_trial`` ends a trial that is to be redone: the game stops it and the
     recorder closes its file and moves it to ``abandoned/``, which readers of a study skip.
+    ``time_scale``: the session clock runs at ``time_scale`` from epoch ``epoch_ns`` on (the pace
+    of a loaded simulated session, :mod:`runtime.pace`): every role's bus applies it on arrival.
     """
 
     command: Literal[
-        "prepare_trial", "start_trial", "end_trial", "stop", "pause_trial", "resume_trial", "abandon_trial"
+        "prepare_trial",
+        "start_trial",
+        "end_trial",
+        "stop",
+        "pause_trial",
+        "resume_trial",
+        "abandon_trial",
+        "time_scale",
     ]
     trial: Trial = 0
     trial_name: str = ""
     seed: Count = 0
     practice: bool = False
+    #: ``time_scale``: the session clock's new rate and epoch (:meth:`SessionClock.set_rate`)
+    time_scale: Annotated[float, msgspec.Meta(gt=0, le=100)] | None = None
+    epoch_ns: Int64 | None = None
 
 
 ExperimenterCommand: TypeAlias = Literal["pause", "resume", "redo", "abort", "annotate", "status"]

@@ -127,6 +127,10 @@ class RoleContext:
             yield bus
 
     def _on_control(self, msg: SessionControl) -> None:
+        if msg.command == "time_scale":  # the clock's, not the role's: applied here, at once
+            if msg.time_scale is not None and msg.epoch_ns is not None:
+                self.clock.set_rate(msg.epoch_ns, msg.time_scale)
+            return
         self.controls.put(msg)
         if msg.command == "stop":
             self.stop.set()

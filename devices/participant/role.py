@@ -62,6 +62,8 @@ def main(ctx: RoleContext) -> int:
         bus.set_state("ready")
         while not ctx.stop.is_set():
             state = newest_state(inbox, participant)
+            if state is not None:
+                bus.note_behind(ctx.clock.now_ns() - state.t_ns)  # how old the picture looked at is
             if state is not None and state.running:
                 for command in participant.update(state, ctx.clock.now_ns()):
                     publish(pubs, command)

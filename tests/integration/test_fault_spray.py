@@ -73,7 +73,8 @@ def test_spray_every_key(tmp_path: Path) -> None:
     rng = random.Random(5)
     sent = 0
     statuses: dict[str, RoleStatus] = {}
-    with running_session("configs/ci.yaml", tmp_path) as session:
+    # the intruder stamps by the configured clock: the session keeps that one
+    with running_session("configs/ci.yaml", tmp_path, "session.adaptive_time_scale=false") as session:
         session.wait_for_file()
         info = session.info
         settings = BusSettings(str(info["session_id"]), tuple(info["connect"]))  # type: ignore[arg-type]

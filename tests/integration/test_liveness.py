@@ -81,6 +81,7 @@ def watch_heartbeats(info: dict[str, object], role: str, gaps: list[float], stop
 def test_a_starved_role_lives_and_a_stopped_one_is_caught(tmp_path: Path) -> None:
     settings = (
         "session.time_scale=5",
+        "session.adaptive_time_scale=false",  # times below are read at the configured scale
         "roles.fusion.restart=on-failure",
         "roles.fusion.backoff_s=0.1",
         f"session.trials={trials(1, 700)}",

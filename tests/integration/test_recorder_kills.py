@@ -28,6 +28,7 @@ def test_random_recorder_kills_lose_at_most_250_ms(tmp_path: Path) -> None:
     opened: list[int] = []  # when each killed recorder said it was recording (its status's time)
     settings = (
         "session.time_scale=4",
+        "session.adaptive_time_scale=false",  # times below are read at the configured scale
         "roles.recorder.restart=on-failure",
         "roles.recorder.max_restarts=5",
         "roles.recorder.backoff_s=0.05",

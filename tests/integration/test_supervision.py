@@ -21,6 +21,7 @@ pytestmark = pytest.mark.slow
 def test_killed_hung_and_recorder_crash_are_survived(tmp_path: Path) -> None:
     settings = (
         "session.time_scale=5",
+        "session.adaptive_time_scale=false",  # times below are read at the configured scale
         "roles.fusion.restart=on-failure",
         "roles.fusion.backoff_s=0.1",
         "roles.recorder.restart=on-failure",
