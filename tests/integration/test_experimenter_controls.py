@@ -51,7 +51,8 @@ def test_pause_resume_annotate_and_redo_a_trial(tmp_path: Path) -> None:
     first = events_of(abandoned)
     # the launcher's events in the order asked, the game's in the order it did them (the two come
     # from two processes: which reaches the recorder first is the machine's business)
-    launcher = [e.kind for e in first if isinstance(e, SessionEvent) and e.kind not in ("trial_start", "time_scale")]
+    others = ("trial_start", "time_scale")  # the pace's changes come when the machine makes them
+    launcher = [e.kind for e in first if isinstance(e, SessionEvent) and e.kind not in others]
     assert launcher[:4] == ["paused", "resumed", "annotation", "trial_redo"], launcher
     game = [e.kind for e in first if isinstance(e, GameEvent) and e.kind in ("paused", "resumed")]
     assert game == ["paused", "resumed"]
