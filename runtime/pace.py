@@ -10,9 +10,10 @@ gives the plan up and starts again, over and over: the session stops placing.
 So the launcher watches how far behind the session clock the game's newest tip, the
 participant's newest picture of the game and the recorder's writing are (``RoleStatus.behind_ms``,
 the most since each heartbeat), in real seconds. While one is more than its :data:`SLOW_S`
-behind, it lowers the time scale by :data:`SLOW_FACTOR`, a step at most every :data:`SETTLE_S`
-and never below :data:`FLOOR`. After :data:`FAST_AFTER_S` with every one below
-:data:`FAST_SHARE` of its limit, it raises it by :data:`FAST_FACTOR`, up to the configured scale.
+behind in :data:`SLOW_REPORTS` reports within :data:`SETTLE_S`, it lowers the time scale by
+:data:`SLOW_FACTOR`, a step at most every :data:`SETTLE_S` and never below :data:`FLOOR`. After
+:data:`FAST_AFTER_S` with every one below :data:`FAST_SHARE` of its limit, it raises it by
+:data:`FAST_FACTOR`, up to the configured scale.
 A slower machine makes such a session slower, not stuck.
 
 Only sessions with the simulated participant change pace: a session with a person runs at the
@@ -37,7 +38,10 @@ SLOW_FACTOR = 0.7
 FAST_FACTOR = 1.25
 #: Real seconds after a change before the next slowing (the roles' reports must show its effect).
 SETTLE_S = 1.5
-FAST_AFTER_S = 5.0
+#: Reports over the limit within SETTLE_S that slow the session: a lag that lasts, not one late
+#: picture (beside four busy loops a single report 0.5 s behind slowed a session that kept up).
+SLOW_REPORTS = 3
+FAST_AFTER_S = 4.0
 #: The lowest time scale the pace sets (real time).
 FLOOR = 1.0
 
@@ -78,8 +82,9 @@ class Pace:
             self._recent.popleft()
         if now - self._changed_at < SETTLE_S:
             return None
-        worst = max((r for r in self._recent if r[0] >= now - SETTLE_S), key=lambda r: r[1], default=None)
-        if worst is not None and worst[1] > 1.0 and self.scale > FLOOR:
+        over = [r for r in self._recent if r[0] >= now - SETTLE_S and r[1] > 1.0]
+        worst = max(over, key=lambda r: r[1], default=None)
+        if worst is not None and len(over) >= SLOW_REPORTS and self.scale > FLOOR:
             new, why = max(FLOOR, self.scale * SLOW_FACTOR), f"{worst[2]} {worst[3]:.2f} s behind"
         elif (
             self.scale < self.nominal

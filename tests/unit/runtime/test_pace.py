@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from runtime.clock import SessionClock, Ticker
-from runtime.pace import FAST_AFTER_S, FLOOR, SETTLE_S, SLOW_FACTOR, Pace
+from runtime.pace import FAST_AFTER_S, FLOOR, SETTLE_S, SLOW_FACTOR, SLOW_REPORTS, Pace
 
 S = 1_000_000_000
 
@@ -87,8 +87,11 @@ def test_the_pace_reads_the_live_loop_and_the_recorder_and_keeps_a_real_time_ses
         pace.note("eyetracker", 60_000, k * 0.02)  # a device's own lag shows in the game's tip
         pace.note("recorder", 40_000, k * 0.02)  # 2 s of real time behind: within its limit
         assert pace.step(k * 0.02) is None
-    pace.note("recorder", 100_000, 10.0)  # 5 s: the end of the trial would wait for it
-    assert pace.step(10.0) == (20.0, 14.0, "recorder 5.00 s behind")
+    pace.note("game", 40_000, 8.0)  # one late picture (2 s) is a scheduling spike, not a lag
+    assert pace.step(8.0) is None
+    for k in range(SLOW_REPORTS):  # the recorder 5 s behind, report after report: the end of the
+        pace.note("recorder", 100_000, 10.2 + 0.2 * k)  # trial would wait for it
+    assert pace.step(10.2 + 0.2 * k) == (20.0, 14.0, "recorder 5.00 s behind")
     people = Pace(1.0)
     for k in range(500):
         people.note("game", 60_000, k * 0.02)
