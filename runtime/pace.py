@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 #: the game's newest tip, the participant's newest picture of the game, and the messages waiting
 #: in the recorder's queue (a recorder may fall behind, but what it has not written by the end of
 #: a trial the session waits for, and loses in a crash).
-SLOW_S = {"game": 0.5, "participant": 0.5, "recorder": 3.0}
+SLOW_S = {"game": 1.0, "participant": 1.0, "recorder": 3.0}
 #: ... and below this share of it, for FAST_AFTER_S, it speeds it up again.
 FAST_SHARE = 0.3
 SLOW_FACTOR = 0.7
@@ -39,7 +39,8 @@ FAST_FACTOR = 1.25
 #: Real seconds after a change before the next slowing (the roles' reports must show its effect).
 SETTLE_S = 1.5
 #: Reports over the limit within SETTLE_S that slow the session: a lag that lasts, not one late
-#: picture (beside four busy loops a single report 0.5 s behind slowed a session that kept up).
+#: picture (beside four busy loops a single report 0.5 s behind slowed a session that kept up; at
+#: 20x a lag of 1 s is 20 session s, a third of the participant's patience, docs/performance.md).
 SLOW_REPORTS = 3
 FAST_AFTER_S = 4.0
 #: The lowest time scale the pace sets (real time).

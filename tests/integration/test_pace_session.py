@@ -23,14 +23,14 @@ CHANGE = re.compile(r"time scale ([\d.]+) -> ([\d.]+)")
 
 def test_a_session_whose_tip_falls_behind_slows_down_and_comes_back(tmp_path: Path) -> None:
     trials = "[" + ", ".join(f"{{name: pace{i}, seed: {900 + i}}}" for i in range(3)) + "]"
-    # fusion stopped for 1.5 s: below the hang timeout set here, so it is left to go on
+    # fusion stopped for 3 s: below the hang timeout set here, so it is left to go on
     settings = ("session.time_scale=20", f"session.trials={trials}", "session.hang_timeout_s=4")
     with running_session("configs/ci.yaml", tmp_path, *settings) as session:
         session.wait_for_file("00-pace0.mcap")
         fusion = session.wait_pid("fusion")
         time.sleep(0.5)
         os.kill(fusion, signal.SIGSTOP)  # the tip the game shows stands still: the live loop falls behind
-        time.sleep(1.5)
+        time.sleep(3.0)
         os.kill(fusion, signal.SIGCONT)
         status, stderr = session.finish(timeout_s=900)
     assert status == 0, stderr[-3000:]

@@ -73,7 +73,7 @@ def test_the_pace_slows_a_session_that_falls_behind_and_speeds_it_up_again() -> 
     assert pace.scale == 20.0 * SLOW_FACTOR  # one step, then it waits to see the effect
     now = lagging(pace, 2.0, now, 60.0)
     assert pace.scale == FLOOR  # never below real time
-    now = lagging(pace, 0.3, now, 30.0)
+    now = lagging(pace, 0.5, now, 30.0)
     assert pace.scale == FLOOR  # between the thresholds: kept
     now = lagging(pace, 0.05, now, FAST_AFTER_S * 0.9)
     assert pace.scale == FLOOR  # not at once
