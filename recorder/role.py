@@ -22,6 +22,7 @@ import zenoh
 
 from recorder.recover import RecoveryError, is_finished, recover, recover_in_place
 from runtime.bus import Bus, Inbox
+from runtime.clock import SessionClock
 from runtime.keys import GAME_STATE, STREAM_TYPES
 from runtime.messages import (
     MAX_PAYLOAD_BYTES,
@@ -108,7 +109,7 @@ def _alive(pid: int) -> bool:
 class RateMeter:
     """Messages per second of session time, per key, over the last second of real time."""
 
-    time_scale: float
+    clock: SessionClock  # its rate now: the pace may have changed it
     counts: dict[str, int] = field(default_factory=dict)
     since: float = field(default_factory=time.monotonic)
     rates: dict[str, float] = field(default_factory=dict)
@@ -119,7 +120,7 @@ class RateMeter:
     def update(self) -> dict[str, float]:
         now = time.monotonic()
         if now - self.since >= 1.0:
-            dt_session = (now - self.since) * self.time_scale
+            dt_session = (now - self.since) * self.clock.time_scale
             self.rates = {k: round(n / dt_session, 1) for k, n in self.counts.items()}
             self.counts, self.since = {}, now
         return self.rates
@@ -207,7 +208,7 @@ class Recorder:
             return "out_of_range", str(err)
         except MessageError as err:
             return "malformed", str(err)
-        ahead = ahead_of_clock(msg, recv_ns, self.ctx.info.time_scale)
+        ahead = ahead_of_clock(msg, recv_ns, self.ctx.clock.time_scale)
         if ahead is not None:
             return "future", ahead
         if self.writer is None:
@@ -255,7 +256,7 @@ def main(ctx: RoleContext) -> int:
     # growing without limit and losing the backlog if the recorder is stopped.
     inbox: Inbox[tuple[str, bytes, int]] = Inbox(bound=INBOX_SIZE, when_full="block")
     recorder = Recorder(ctx)
-    meter = RateMeter(ctx.info.time_scale)
+    meter = RateMeter(ctx.clock)
     ctx.session_dir.mkdir(parents=True, exist_ok=True)
     recover_unfinished(ctx.session_dir)
     with ctx.open_bus() as bus:

@@ -44,7 +44,7 @@ from runtime.messages import (
     SessionEventKind,
 )
 from runtime.pace import Pace
-from runtime.role import SessionInfo
+from runtime.role import SessionInfo, write_pace
 from runtime.security import client_security
 from runtime.status import StatusBoard, StatusView
 from runtime.streams import ROLES
@@ -307,8 +307,9 @@ class Launcher:
             return
         if change is not None:
             old, new, why = change
-            self.clock.rescale(new)
-            self.publish_event("time_scale", detail=f"{old:g} -> {new:g}: {why}")
+            epoch_ns = self.clock.rescale(new)
+            write_pace(self.session_dir, epoch_ns, new)
+            self.publish_event("time_scale", detail=f"{old:g} -> {new:g}: {why} (epoch_ns {epoch_ns})")
             log.info("time scale %g -> %g: %s", old, new, why)
         self._pace_sent = now
         self.send(

@@ -10,6 +10,7 @@ code to import.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import logging
@@ -139,10 +140,26 @@ class RoleContext:
         return self.stop.wait(timeout_s)
 
 
+#: The session clock's rate now, when the pace has changed it (runtime/pace.py): ``[epoch_ns,
+#: time_scale]`` in the session directory, so that a role started since starts on it (session.json
+#: keeps the configured scale and the first epoch, as the recordings' metadata do).
+PACE_FILE = "pace.json"
+
+
 def make_context(role: str, info: SessionInfo) -> RoleContext:
     config = load_config_json(info.config_json)
     clock = SessionClock(info.epoch_ns, info.time_scale)
+    with contextlib.suppress(OSError, ValueError, TypeError):
+        epoch_ns, time_scale = json.loads((Path(info.session_dir) / PACE_FILE).read_text())
+        clock.set_rate(int(epoch_ns), float(time_scale))
     return RoleContext(role, info, config, clock)
+
+
+def write_pace(session_dir: Path, epoch_ns: int, time_scale: float) -> None:
+    """Record the clock's rate now for roles started later (:data:`PACE_FILE`), atomically."""
+    tmp = session_dir / f".{PACE_FILE}.tmp"
+    tmp.write_text(json.dumps([epoch_ns, time_scale]))
+    os.replace(tmp, session_dir / PACE_FILE)
 
 
 def watch_parent(parent_pid: int, stop: threading.Event, exit_after_s: float = ORPHAN_EXIT_S) -> None:

@@ -51,7 +51,7 @@ def test_a_stream_that_stands_still_ends_the_catch_up_and_the_loop_stays_alive(
     watcher.start()
     started = time.monotonic()
     try:
-        catch_up(Inbox(), rec, RateMeter(1.0), bus, rec.game_state_ns + 10**12, ctx.stop)  # type: ignore[operator]
+        catch_up(Inbox(), rec, RateMeter(ctx.clock), bus, rec.game_state_ns + 10**12, ctx.stop)  # type: ignore[operator]
     finally:
         done.set()
         watcher.join()
@@ -66,7 +66,7 @@ def test_stop_ends_the_catch_up_at_once(tmp_path: Path) -> None:
     rec, ctx, bus = recorder_in(tmp_path)
     ctx.stop.set()
     started = time.monotonic()
-    catch_up(Inbox(), rec, RateMeter(1.0), bus, rec.game_state_ns + 10**12, ctx.stop)  # type: ignore[operator]
+    catch_up(Inbox(), rec, RateMeter(ctx.clock), bus, rec.game_state_ns + 10**12, ctx.stop)  # type: ignore[operator]
     rec.close()
     assert time.monotonic() - started < 0.5
     assert bus.counters["end_not_caught_up"] == 0

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 
 from runtime.clock import SessionClock, Ticker
+from runtime.config import load_config
 from runtime.pace import FAST_AFTER_S, FLOOR, SETTLE_S, SLOW_FACTOR, SLOW_REPORTS, Pace
+from runtime.role import SessionInfo, make_context, write_pace
 
 S = 1_000_000_000
+REPO = Path(__file__).resolve().parents[3]
 
 
 def test_a_rescaled_clock_goes_on_from_where_it_was_at_the_new_rate() -> None:
@@ -99,3 +104,16 @@ def test_the_pace_reads_the_live_loop_and_the_recorder_and_keeps_a_real_time_ses
     off = Pace(20.0, enabled=False)
     off.note("game", 60_000, 0.0)
     assert off.step(10.0) is None and off.scale == 20.0
+
+
+def test_a_role_started_after_a_change_starts_on_the_clock_in_force(tmp_path: Path) -> None:
+    config = load_config(REPO / "configs" / "ci.yaml", [])
+    info = SessionInfo("pace-test", 1_000 * S, 20.0, ("tcp/127.0.0.1:7447",), str(tmp_path), config.to_json())
+    launcher = SessionClock(info.epoch_ns, info.time_scale)
+    assert make_context("game", info).clock.time_scale == 20.0  # no change yet: session.json's rate
+    epoch = launcher.rescale(7.0)
+    write_pace(tmp_path, epoch, 7.0)
+    clock = make_context("game", info).clock
+    assert (clock.epoch_ns, clock.time_scale) == (epoch, 7.0)
+    assert abs(clock.now_ns() - launcher.now_ns()) < 7 * 50_000_000  # within 50 ms of real time
+    assert json.loads(SessionInfo.from_json(info.to_json()).to_json())["time_scale"] == 20.0
