@@ -24,6 +24,7 @@ configured scale (1x), and a replay keeps its speed. The change reaches every ro
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -52,7 +53,9 @@ class Pace:
     """Decides the time scale from the lags reported (:meth:`note`), at each :meth:`step`.
 
     ``nominal``: the configured time scale, the most the pace sets; ``enabled``: False keeps it.
-    Times are monotonic real seconds.
+    Times are monotonic real seconds. :meth:`note` runs on zenoh's thread (the launcher's status
+    callback) while :meth:`step` runs on the launcher's: the reports are shared under a lock (an
+    iteration over them while a report came in raised and ended a session).
     """
 
     nominal: float
@@ -61,6 +64,7 @@ class Pace:
     _changed_at: float = field(default=float("-inf"), init=False)
     _since: float | None = field(default=None, init=False)  # the first step
     _recent: deque[tuple[float, float, str, float]] = field(default_factory=deque, init=False)
+    _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.scale = self.nominal
@@ -71,7 +75,8 @@ class Pace:
         limit_s = SLOW_S.get(role)
         if self.enabled and limit_s is not None:
             behind_s = behind_ms / 1000 / self.scale
-            self._recent.append((now, behind_s / limit_s, role, behind_s))
+            with self._lock:
+                self._recent.append((now, behind_s / limit_s, role, behind_s))
 
     def step(self, now: float) -> tuple[float, float, str] | None:
         """(old scale, new scale, why) when the scale should change now, else None."""
@@ -79,22 +84,25 @@ class Pace:
             return None
         if self._since is None:
             self._since = now
-        while self._recent and self._recent[0][0] < now - FAST_AFTER_S:
-            self._recent.popleft()
+        with self._lock:
+            while self._recent and self._recent[0][0] < now - FAST_AFTER_S:
+                self._recent.popleft()
+            recent = list(self._recent)
         if now - self._changed_at < SETTLE_S:
             return None
-        over = [r for r in self._recent if r[0] >= now - SETTLE_S and r[1] > 1.0]
+        over = [r for r in recent if r[0] >= now - SETTLE_S and r[1] > 1.0]
         worst = max(over, key=lambda r: r[1], default=None)
         if worst is not None and len(over) >= SLOW_REPORTS and self.scale > FLOOR:
             new, why = max(FLOOR, self.scale * SLOW_FACTOR), f"{worst[2]} {worst[3]:.2f} s behind"
         elif (
             self.scale < self.nominal
             and now - max(self._changed_at, self._since) >= FAST_AFTER_S
-            and max((r[1] for r in self._recent), default=0.0) < FAST_SHARE
+            and max((r[1] for r in recent), default=0.0) < FAST_SHARE
         ):
             new, why = min(self.nominal, self.scale * FAST_FACTOR), "every role keeping up"
         else:
             return None
-        old, self.scale, self._changed_at = self.scale, round(new, 3), now
-        self._recent.clear()
+        with self._lock:
+            old, self.scale, self._changed_at = self.scale, round(new, 3), now
+            self._recent.clear()
         return old, self.scale, why

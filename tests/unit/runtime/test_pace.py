@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -117,3 +118,27 @@ def test_a_role_started_after_a_change_starts_on_the_clock_in_force(tmp_path: Pa
     assert (clock.epoch_ns, clock.time_scale) == (epoch, 7.0)
     assert abs(clock.now_ns() - launcher.now_ns()) < 7 * 50_000_000  # within 50 ms of real time
     assert json.loads(SessionInfo.from_json(info.to_json()).to_json())["time_scale"] == 20.0
+
+
+def test_reports_coming_in_on_another_thread_never_break_a_step() -> None:
+    """The launcher's status callback (zenoh's thread) notes while its main loop steps."""
+    pace = Pace(20.0)
+    stop = threading.Event()
+
+    def report() -> None:
+        while not stop.is_set():
+            pace.note("game", 5_000, time.monotonic())  # 0.25 s behind: no change
+            time.sleep(0.0001)  # far more often than the heartbeats (0.2 s a role)
+
+    reporter = threading.Thread(target=report)
+    reporter.start()
+    try:
+        deadline = time.monotonic() + 1.0
+        steps = 0
+        while time.monotonic() < deadline:
+            pace.step(time.monotonic() + SETTLE_S)  # past the settling time: every step reads them all
+            steps += 1
+    finally:
+        stop.set()
+        reporter.join()
+    assert steps > 20 and pace.scale == 20.0
