@@ -334,7 +334,11 @@ class Launcher:
         start = time.monotonic()
         while not predicate():
             self.check_processes()
-            self.keep_pace()
+            try:
+                self.keep_pace()
+            except Exception:  # the pace only makes a loaded session easier: it never ends one
+                log.exception("the pace failed: the time scale stays %g from now on", self.clock.time_scale)
+                self.pace.enabled = False
             self.desk.serve()
             if self.interrupted.is_set():
                 raise KeyboardInterrupt
