@@ -477,8 +477,9 @@ class RoleStatus(Message, frozen=True, kw_only=True):
     loop_age_ms: Count = 0
     beat_lag_ms: Count = 0
     #: how far behind the session clock what the role acts on was, at most since the last heartbeat
-    #: (session ms): the game's newest tip, the participant's newest picture of the game; what the
-    #: launcher's pace (:mod:`runtime.pace`) slows a loaded session by
+    #: (session ms): the game's newest tip, the participant's newest picture of the game, the
+    #: recorder's oldest message being written; what the launcher's pace (:mod:`runtime.pace`)
+    #: slows a loaded session by
     behind_ms: Count = 0
 
 

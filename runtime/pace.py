@@ -1,11 +1,11 @@
 """The pace of a simulated session: its time scale, lowered while the live loop falls behind.
 
 A session at time scale N asks every role for N times the work of real time. A machine that cannot
-do it (20x beside two busy loops on two cores: the session alone needs about two cores at 20x,
-docs/performance.md) does not stop the session clock. The tip the game shows and the picture the
-simulated participant acts on fall behind it instead, by seconds of real time and so by a minute
-of session time at 20x, and a participant who waits that long for the game to show their hand
-gives the plan up and starts again, over and over: the session stops placing.
+do it (20x beside two busy loops on two cores: the session alone needs 1.6 cores at 20x,
+``benchmarks/bench_session_cpu.py``) does not stop the session clock. The tip the game shows and
+the picture the simulated participant acts on fall behind it instead, by seconds of real time and
+so by a minute of session time at 20x, and a participant who waits that long for the game to show
+their hand gives the plan up and starts again, over and over: the session stops placing.
 
 So the launcher watches how far behind the session clock the game's newest tip, the
 participant's newest picture of the game and the recorder's writing are (``RoleStatus.behind_ms``,
@@ -13,8 +13,8 @@ the most since each heartbeat), in real seconds. While one is more than its :dat
 behind in :data:`SLOW_REPORTS` reports within :data:`SETTLE_S`, it lowers the time scale by
 :data:`SLOW_FACTOR`, a step at most every :data:`SETTLE_S` and never below :data:`FLOOR`. After
 :data:`FAST_AFTER_S` with every one below :data:`FAST_SHARE` of its limit, it raises it by
-:data:`FAST_FACTOR`, up to the configured scale.
-A slower machine makes such a session slower, not stuck.
+:data:`FAST_FACTOR`, up to the configured scale. A slower machine makes such a session slower,
+not stuck.
 
 Only sessions with the simulated participant change pace: a session with a person runs at the
 configured scale (1x), and a replay keeps its speed. The change reaches every role as a
