@@ -19,6 +19,7 @@ from predictor.candidates import PickContext, PlaceContext
 from predictor.dataset import Action
 from predictor.errors import PredictorError
 from predictor.fast import FastPipeline
+from predictor.live_joint import LiveJoint
 from predictor.models import FeatureParams
 from predictor.rows import max_partners, row_layout
 from predictor.series import FloatArray
@@ -33,6 +34,8 @@ class OnlineScorer:
     pipeline: Any
     fast: FastPipeline | None
     model: str
+    #: the joint model's compiled call (:mod:`predictor.live_joint`), None for any other model
+    compiled: LiveJoint | None = None
 
     @classmethod
     def from_models(
@@ -49,24 +52,36 @@ class OnlineScorer:
                 f"no {action!r} model {model!r}; have {sorted(models.get(action, {}))}"
             ) from err
         fast = FastPipeline.from_pipeline(pipe) if model == "svm" else None
-        return cls(action, params, pipe, fast, model)
+        compiled = LiveJoint.of(pipe) if model == "joint" else None
+        if compiled is not None:
+            compiled.warm_up()  # compiled now, before the role says it is ready
+        return cls(action, params, pipe, fast, model, compiled)
 
     def rows(self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]) -> FloatArray:
         """The candidate rows; ``windows_mm[id]``: the newest ``W`` distances (mm, NaN in gaps).
         Each object's window is copied once into a stack the rows index (a pick's partners repeat)."""
+        stack, index, extra = self._stack(context, windows_mm)
+        w = self.params.window
+        out = np.empty((len(index), index.shape[1] * w + extra.shape[1]))
+        out[:, : index.shape[1] * w] = stack[index].reshape(len(index), -1)
+        out[:, index.shape[1] * w :] = extra
+        return out
+
+    def _stack(
+        self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]
+    ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+        """(each used object's window, its last row a gap for padding and absences; the rows'
+        index into it; the rows' context columns)."""
         w = self.params.window
         used, index, extra = _layout(context)
-        stack = np.full((len(used) + 1, w), np.nan)  # the last row: a gap, for padding and absences
+        stack = np.full((len(used) + 1, w), np.nan)
         for j, o in enumerate(used):
             if o in windows_mm:
                 window = np.asarray(windows_mm[o], dtype=np.float64)
                 if window.shape != (w,):
                     raise PredictorError(f"window of {o!r} has shape {window.shape}, expected ({w},)")
                 stack[j] = window
-        out = np.empty((len(index), index.shape[1] * w + extra.shape[1]))
-        out[:, : index.shape[1] * w] = stack[index].reshape(len(index), -1)
-        out[:, index.shape[1] * w :] = extra
-        return out
+        return stack, index, extra
 
     def probabilities(
         self, context: PickContext | PlaceContext, windows_mm: Mapping[str, FloatArray]
@@ -74,6 +89,9 @@ class OnlineScorer:
         """Each candidate's P(chosen), by object id."""
         if not context.candidates:
             return {}
+        if self.compiled is not None:
+            p = self.compiled.proba(*self._stack(context, windows_mm))
+            return dict(zip(context.candidates, map(float, p), strict=True))
         X = self.rows(context, windows_mm)
         if self.fast is not None:
             p = self.fast.proba(X)
