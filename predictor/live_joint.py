@@ -27,8 +27,10 @@ None) and the live predictor runs the pipeline itself.
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit
@@ -45,6 +47,20 @@ N_OBJECT = N_SUMMARY + 2
 N_ORDER = 2
 #: The gap fills compiled here (:data:`predictor.series.GAP_FILLERS`).
 FILLS = {"zero": 0, "hold": 1}
+
+log = logging.getLogger(__name__)
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _compiled(fn: F) -> F:
+    """``fn`` compiled, its machine code kept in numba's cache (``__pycache__`` beside this file,
+    else the user's cache directory) so a later process loads it in a fraction of a second instead
+    of compiling for seconds; without a writable cache, compiled in each process."""
+    try:
+        return cast(F, njit(cache=True, nogil=True)(fn))
+    except RuntimeError as err:  # no cache locator: nowhere to write
+        log.warning("numba cannot cache %s (%s): it compiles in each process", fn.__name__, err)
+        return cast(F, njit(nogil=True)(fn))
 
 
 @dataclass(frozen=True)
@@ -133,7 +149,7 @@ class LiveJoint:
         self.proba(np.full((3, self.window), np.nan), np.zeros((2, k), dtype=np.int64), extra)
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _object_features(
     stack: FloatArray, coef32: np.float32, fill: int, means: NDArray[np.float32], rate_hz: float
 ) -> tuple[FloatArray, FloatArray]:
@@ -186,7 +202,7 @@ def _object_features(
     return feats, sums
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _add_relative(a: FloatArray, rows: NDArray[np.int64], weights: FloatArray, u: FloatArray) -> None:
     """Add to ``u`` each of ``rows``' relative features (share, leads, margin, rank, and the
     value itself, among ``rows``) times ``weights``."""
@@ -235,7 +251,7 @@ def _add_relative(a: FloatArray, rows: NDArray[np.int64], weights: FloatArray, u
             )
 
 
-@njit(cache=True, nogil=True)
+@_compiled
 def _proba(
     stack: FloatArray,
     index: NDArray[np.int64],
@@ -301,3 +317,20 @@ def _proba(
     for i in range(n):
         p[i] /= total
     return p
+
+
+def compile_now() -> None:
+    """Compile the call for both actions (or load it from the cache): ``python -m
+    predictor.live_joint``, which ``make`` runs before a session or the tests, so that no role
+    compiles while a session starts."""
+    w = 4
+    means = np.full((w, 5), 0.25, dtype=np.float32)
+    means.flags.writeable = False  # as the summaries' shared weights are
+    for pick in (True, False):
+        n_attention = (2 * N_OBJECT if pick else N_OBJECT) + N_ORDER
+        rel = np.zeros((n_attention, N_RELATIVE))
+        LiveJoint(pick, w, 1.0, np.float32(-1e-4), 1, means, rel, rel, np.zeros(3), 0.0, True).warm_up()
+
+
+if __name__ == "__main__":
+    compile_now()
