@@ -124,8 +124,16 @@ class LiveJoint:
         gaps); ``index`` (rows, 1 + K): each row's objects in ``stack`` (the candidate, then a
         pick's partners; padding points at an all-NaN window); ``extra``: the rows' context
         columns (:func:`predictor.rows.row_layout`)."""
-        if stack.shape[1] != self.window:
-            raise ValueError(f"windows of {stack.shape[1]} samples, expected {self.window}")
+        # the compiled loop does not check its indices: a wrong shape must not get that far
+        if stack.ndim != 2 or stack.shape[1] != self.window or len(stack) == 0:
+            raise ValueError(f"windows of shape {stack.shape}, expected (objects, {self.window})")
+        n_extra = 3 if self.pick else 4
+        if extra.shape != (len(index), n_extra) or index.ndim != 2 or index.shape[1] < 1:
+            raise ValueError(
+                f"rows {index.shape} with context {extra.shape}: expected (n, 1 + K), (n, {n_extra})"
+            )
+        if index.size and (index.min() < 0 or index.max() >= len(stack)):
+            raise ValueError(f"row index outside the {len(stack)} windows")
         return _proba(
             np.ascontiguousarray(stack, dtype=np.float64),
             np.ascontiguousarray(index, dtype=np.int64),

@@ -153,3 +153,17 @@ def test_only_what_it_computes_is_compiled() -> None:
     )
     assert LiveJoint.of(interpolated) is None  # a gap fill it does not compute
     assert LiveJoint.of(make_model("svm", "place", params)) is None
+
+
+def test_a_wrong_shape_is_refused_before_the_compiled_loop() -> None:
+    compiled = fitted_scorer("pick", "hold", seed=5).compiled
+    assert compiled is not None
+    stack = np.full((3, W), np.nan)
+    index = np.zeros((2, 2), dtype=np.int64)
+    assert np.isclose(compiled.proba(stack, index, np.zeros((2, 3))).sum(), 1.0)
+    with pytest.raises(ValueError, match="context"):
+        compiled.proba(stack, index, np.zeros((2, 1)))  # the ranks missing
+    with pytest.raises(ValueError, match="outside"):
+        compiled.proba(stack, index + 3, np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="windows of shape"):
+        compiled.proba(np.full((3, W + 1), np.nan), index, np.zeros((2, 3)))
