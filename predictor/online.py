@@ -2,7 +2,8 @@
 
 The live predictor keeps the newest ``W`` distances per object and the context from the newest
 game state (via :class:`~predictor.candidates.BlockCopyRules`); :class:`OnlineScorer` builds the
-same rows as :mod:`predictor.rows` and runs the same fitted pipeline, with the SVM's fast path.
+same rows as :mod:`predictor.rows` and runs the same fitted pipeline, with the SVM's fast path
+and the joint model's compiled call (:mod:`predictor.live_joint`).
 """
 
 from __future__ import annotations
