@@ -135,19 +135,19 @@ class LiveJoint:
         if index.size and (index.min() < 0 or index.max() >= len(stack)):
             raise ValueError(f"row index outside the {len(stack)} windows")
         return _proba(
-            np.ascontiguousarray(stack, dtype=np.float64),
-            np.ascontiguousarray(index, dtype=np.int64),
-            np.ascontiguousarray(extra, dtype=np.float64),
-            self.pick,
-            self.coef32,
-            self.fill,
-            self.means,
-            self.rate_hz,
-            self.w_all,
-            self.w_valid,
-            self.w_context,
-            self.offset,
-            self.valid_only,
+            _frozen(stack, np.float64),
+            _frozen(index, np.int64),
+            _frozen(extra, np.float64),
+            bool(self.pick),
+            np.float32(self.coef32),
+            int(self.fill),
+            _frozen(self.means, np.float32),
+            float(self.rate_hz),
+            _frozen(self.w_all, np.float64),
+            _frozen(self.w_valid, np.float64),
+            _frozen(self.w_context, np.float64),
+            float(self.offset),
+            bool(self.valid_only),
         )
 
     def warm_up(self) -> None:
@@ -155,6 +155,16 @@ class LiveJoint:
         k = 2 if self.pick else 1
         extra = np.zeros((2, 3 if self.pick else 4))
         self.proba(np.full((3, self.window), np.nan), np.zeros((2, k), dtype=np.int64), extra)
+
+
+def _frozen(a: Any, dtype: type[np.generic]) -> Any:
+    """``a`` as a read-only C-contiguous array of ``dtype`` (a view where it already is one). Numba
+    compiles a function once per argument type, and an array's writeability is part of it: the
+    live layout's arrays are read-only, a caller's may not be. Every call takes this one type, the
+    one :func:`compile_now` puts in the cache, so that no call compiles (for seconds) in a role."""
+    view = np.ascontiguousarray(a, dtype=dtype).view()
+    view.flags.writeable = False
+    return view
 
 
 @_compiled
@@ -333,7 +343,6 @@ def compile_now() -> None:
     compiles while a session starts."""
     w = 4
     means = np.full((w, 5), 0.25, dtype=np.float32)
-    means.flags.writeable = False  # as the summaries' shared weights are
     for pick in (True, False):
         n_attention = (2 * N_OBJECT if pick else N_OBJECT) + N_ORDER
         rel = np.zeros((n_attention, N_RELATIVE))

@@ -167,3 +167,25 @@ def test_a_wrong_shape_is_refused_before_the_compiled_loop() -> None:
         compiled.proba(stack, index + 3, np.zeros((2, 3)))
     with pytest.raises(ValueError, match="windows of shape"):
         compiled.proba(np.full((3, W + 1), np.nan), index, np.zeros((2, 3)))
+
+
+def test_every_call_takes_the_one_compiled_type(model_dir: Path) -> None:
+    """Numba compiles once per argument type, for seconds: a call whose arrays differ from the
+    warm-up's in writeability would compile in a live role (and a hang check could kill it)."""
+    from predictor.live_joint import _proba, compile_now
+
+    compile_now()
+    models, params, _ = load_models(model_dir)
+    cells = tuple(f"cell/{i}" for i in range(24))
+    place = PlaceContext(cells, tuple(i % 4 == 0 for i in range(24)), tuple(i % 3 == 0 for i in range(24)))
+    pick = PickContext(tuple(f"stock/{i}" for i in range(4)), tuple((f"cell/{i}",) for i in range(4)))
+    w = {o: np.full(params.window, 50.0) for o in (*cells, *pick.candidates)}
+    for action, c in (("pick", pick), ("place", place)):
+        scorer = OnlineScorer.from_models(models, params, action, "joint")
+        assert scorer.compiled is not None
+        scorer.probabilities(c, w)  # the live layout's read-only arrays
+        stack = np.full((3, params.window), np.nan)
+        scorer.compiled.proba(
+            stack, np.zeros((2, 1), dtype=np.int32), np.zeros((2, 3 if action == "pick" else 4))
+        )
+    assert len(_proba.signatures) == 1, _proba.signatures
