@@ -79,6 +79,18 @@ class LiveJoint:
     offset: float  # mean_ @ w: the standardisation folded in
     valid_only: bool
 
+    def __post_init__(self) -> None:
+        # the parameters in the one type the compiled call takes (:func:`_frozen`), once here
+        # rather than at every gaze sample
+        for name, kind in (("pick", bool), ("window", int), ("rate_hz", float), ("fill", int)):
+            object.__setattr__(self, name, kind(getattr(self, name)))
+        object.__setattr__(self, "offset", float(self.offset))
+        object.__setattr__(self, "valid_only", bool(self.valid_only))
+        object.__setattr__(self, "coef32", np.float32(self.coef32))
+        object.__setattr__(self, "means", _frozen(self.means, np.float32))
+        for name in ("w_all", "w_valid", "w_context"):
+            object.__setattr__(self, name, _frozen(getattr(self, name), np.float64))
+
     @classmethod
     def of(cls, pipeline: Any) -> LiveJoint | None:
         """From ``Pipeline([PickProfile(context=True) | PlaceProfile(order=True), JointLogit])``;
@@ -109,12 +121,10 @@ class LiveJoint:
             rate_hz=float(features.rate_hz),
             coef32=np.float32(-0.5) / (sigma * sigma),
             fill=FILLS[features.gap_fill],
-            means=np.ascontiguousarray(
-                _mean_weights(window, float(features.rate_hz), np.dtype(np.float32).str)
-            ),
-            w_all=np.ascontiguousarray(w[:n_rel].reshape(n_attention, N_RELATIVE)),
-            w_valid=np.ascontiguousarray(w[n_rel : 2 * n_rel].reshape(n_attention, N_RELATIVE)),
-            w_context=np.ascontiguousarray(w[2 * n_rel :]),
+            means=_mean_weights(window, float(features.rate_hz), np.dtype(np.float32).str),
+            w_all=w[:n_rel].reshape(n_attention, N_RELATIVE),
+            w_valid=w[n_rel : 2 * n_rel].reshape(n_attention, N_RELATIVE),
+            w_context=w[2 * n_rel :],
             offset=float(joint.mean_ @ w),
             valid_only=bool(joint.valid_only),
         )
@@ -138,16 +148,16 @@ class LiveJoint:
             _frozen(stack, np.float64),
             _frozen(index, np.int64),
             _frozen(extra, np.float64),
-            bool(self.pick),
-            np.float32(self.coef32),
-            int(self.fill),
-            _frozen(self.means, np.float32),
-            float(self.rate_hz),
-            _frozen(self.w_all, np.float64),
-            _frozen(self.w_valid, np.float64),
-            _frozen(self.w_context, np.float64),
-            float(self.offset),
-            bool(self.valid_only),
+            self.pick,
+            self.coef32,
+            self.fill,
+            self.means,
+            self.rate_hz,
+            self.w_all,
+            self.w_valid,
+            self.w_context,
+            self.offset,
+            self.valid_only,
         )
 
     def warm_up(self) -> None:
